@@ -1,0 +1,11 @@
+"""The simulator: renderer, body and top-down map over a ``Scene``. No Gymnasium here."""
+
+from __future__ import annotations
+
+from ex2_gym.sim.body import Action, AgentConfig, Body
+from ex2_gym.sim.renderer import MAX_DEPTH, CameraConfig, Frame, Renderer
+from ex2_gym.sim.simulator import Simulator
+from ex2_gym.sim.topdown import SEEN_RANGE, TopDownMap
+
+__all__ = ["Action", "AgentConfig", "Body", "CameraConfig", "Frame", "MAX_DEPTH", "Renderer",
+           "SEEN_RANGE", "Simulator", "TopDownMap"]
