@@ -1,0 +1,281 @@
+"""``ExploreExplain-v0``: the Gymnasium environment of the eX² task."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, Final, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ex2_gym.scenes import load_scene, resolve_scene_names
+from ex2_gym.sim import MAX_DEPTH, Action, AgentConfig, CameraConfig, Simulator
+from ex2_gym.taxonomy import NUM_CATEGORIES, PALETTE, SPEAKER_CATEGORIES, speaker_category_indices
+
+SENSORS: Final[tuple[str, ...]] = ("rgb", "depth", "semantic", "instance")
+REWARDS: Final[tuple[str | None, ...]] = (None, "coverage")
+_PALETTE = np.asarray(PALETTE, dtype=np.uint8)
+
+
+class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
+    """An agent explores an unseen indoor house; no goal, no extrinsic reward.
+
+    ## Description
+    The navigation setting of *Explore and Explain: Self-supervised Navigation and Recounting*
+    (Bigazzi et al., ICPR 2020, Section III): an agent in a multi-room house moves with three
+    discrete actions and observes RGB-D images. Curiosity (``ex2_gym.curiosity``), speaker
+    policies and captioners build on the observation and the info dict. Scenes are procedural
+    semantic houses by default (``ex2_gym.scenes.procedural``) or ``.ex2scene`` files.
+
+    ## Action Space
+    ``Discrete(3)``: 0 ``move_forward`` (0.25 m), 1 ``turn_left`` (15°), 2 ``turn_right`` (15°)
+    (:class:`ex2_gym.sim.Action`). Moving into an obstacle slides along it and sets
+    ``info["collision"]``.
+
+    ## Observation Space
+    ``Dict`` of the requested ``sensors``:
+
+    - ``rgb``: ``Box(0, 255, (H, W, 3), uint8)``, shaded colour;
+    - ``depth``: ``Box(0, 1, (H, W, 1), float32)``, planar z-depth clipped to 10 m and divided
+      by 10 (Habitat's convention; a threshold D > 0.5 means 5 m);
+    - ``semantic``: ``Box(0, 41, (H, W), int32)``, the mpcat40 category of each pixel;
+    - ``instance``: ``Box(0, 2**31 - 1, (H, W), int32)``, the instance id (0 = void).
+
+    ## Rewards
+    ``reward=None`` (default): 0.0, the task is self-supervised and intrinsic rewards come
+    from wrappers. ``reward="coverage"``: the area newly seen at this step, m².
+
+    ## Starting State
+    A pose drawn uniformly from the scene's largest navigable region with a uniform heading,
+    from ``self.np_random``; ``options={"start_pose": (x, y, yaw)}`` (metres, radians) fixes it.
+    When ``scene`` is a split, each reset draws a house of the split with ``self.np_random``;
+    ``options={"scene": "test/07"}`` fixes it.
+
+    ## Episode End
+    Never terminates. Registered with ``max_episode_steps=1000`` (the paper's episode length),
+    so ``gymnasium.make`` truncates after 1,000 steps.
+
+    ## Info
+    At every ``reset`` and ``step`` (fixed shapes, so values batch in ``gymnasium.vector``):
+
+    - ``scene`` (``str``): scene name, e.g. ``"test/07"``;
+    - ``step`` (``int``): steps taken in this episode;
+    - ``pose`` (``float32 (3,)``): ``x, y`` in metres and ``yaw`` in radians, Z up;
+    - ``collision`` (``bool``): the last move hit an obstacle;
+    - ``area_seen`` (``float``): floor area seen so far, m² (``ex2_gym.sim.topdown``);
+    - ``new_area`` (``float``): area first seen at this step, m²;
+    - ``mean_depth`` (``float``): mean normalised depth of the view, the depth-driven
+      speaker's D;
+    - ``num_speaker_objects`` (``int``): visible instances of the speaker categories, the
+      object-driven speaker's O;
+    - ``num_visible`` (``int``): visible instances (all categories);
+    - ``visible_ids``, ``visible_categories`` (``int32 (K,)``), ``visible_fractions``
+      (``float32 (K,)``): the ``K = max_visible`` largest visible instances, their mpcat40
+      categories and the fraction of image pixels each covers, largest first, padded with 0;
+    - ``category_fractions`` (``float32 (42,)``): fraction of image pixels per mpcat40
+      category.
+
+    ## Arguments
+    - ``scene``: a house (``"test/07"``), a split to draw houses from (``"train"``, ``"val"``,
+      ``"test"``), a path to an ``.ex2scene`` file, or a sequence of these. Default ``"test"``.
+    - ``width``, ``height``: image size in pixels (8..2048), default 128x128.
+    - ``hfov``: horizontal field of view in degrees (0, 180), default 90.
+    - ``sensors``: subset of ``("rgb", "depth", "semantic", "instance")``, default rgb + depth.
+    - ``reward``: ``None`` or ``"coverage"``.
+    - ``render_mode``: ``None`` or ``"rgb_array"`` (RGB, depth, semantic and top-down map).
+    - ``agent``: an :class:`~ex2_gym.sim.AgentConfig` (step, turn, body radius, heights).
+    - ``max_visible``: ``K`` above, default 32.
+    - ``speaker_categories``: the categories counted by O (default the paper's 15).
+
+    ## Version History
+    - v0: initial release.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        scene: str | Sequence[str] = "test",
+        width: int = 128,
+        height: int = 128,
+        hfov: float = 90.0,
+        sensors: Sequence[str] = ("rgb", "depth"),
+        reward: str | None = None,
+        render_mode: str | None = None,
+        agent: AgentConfig | None = None,
+        max_visible: int = 32,
+        speaker_categories: Sequence[str] = SPEAKER_CATEGORIES,
+    ) -> None:
+        names = [scene] if isinstance(scene, str) else list(scene)
+        if not names:
+            raise ValueError("scene: got an empty sequence; name at least one house, split or file")
+        self.scene_names: tuple[str, ...] = tuple(n for s in names for n in resolve_scene_names(s))
+        for key, value in (("width", width), ("height", height)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 8 <= value <= 2048:
+                raise ValueError(f"{key}={value!r}: expected an integer number of pixels in 8..2048")
+        if not isinstance(hfov, (int, float)) or not math.isfinite(hfov) or not 0 < hfov < 180:
+            raise ValueError(f"hfov={hfov!r}: expected a horizontal field of view in degrees, 0 < hfov < 180")
+        unknown = [s for s in sensors if s not in SENSORS]
+        if unknown or not sensors:
+            raise ValueError(f"sensors={list(sensors)!r}: expected a non-empty subset of {SENSORS}")
+        if reward not in REWARDS:
+            raise ValueError(f"reward={reward!r}: expected one of {REWARDS}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode={render_mode!r}: expected None or 'rgb_array'")
+        if max_visible < 1:
+            raise ValueError(f"max_visible={max_visible!r}: expected a positive integer")
+        self.camera = CameraConfig(int(width), int(height), math.radians(hfov))
+        self.agent = agent or AgentConfig()
+        self.sensors = tuple(dict.fromkeys(sensors))
+        self.reward_type = reward
+        self.render_mode = render_mode
+        self.max_visible = int(max_visible)
+        self._speaker = np.zeros(NUM_CATEGORIES, dtype=bool)
+        self._speaker[list(speaker_category_indices(tuple(speaker_categories)))] = True
+
+        h, w = self.camera.height, self.camera.width
+        all_spaces = {
+            "rgb": spaces.Box(0, 255, (h, w, 3), np.uint8),
+            "depth": spaces.Box(0.0, 1.0, (h, w, 1), np.float32),
+            "semantic": spaces.Box(0, NUM_CATEGORIES - 1, (h, w), np.int32),
+            "instance": spaces.Box(0, np.iinfo(np.int32).max, (h, w), np.int32),
+        }
+        self.observation_space = spaces.Dict({k: all_spaces[k] for k in self.sensors})
+        self.action_space = spaces.Discrete(len(Action))
+        self._sims: dict[str, Simulator] = {}
+        self.sim: Simulator | None = None
+        self._steps = 0
+        self._collision = False
+        self._new_area = 0.0
+
+    # -- Gymnasium API --------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"scene", "start_pose"}
+        if unknown:
+            raise ValueError(f"reset options {sorted(unknown)}: allowed keys are 'scene', 'start_pose'")
+        if "scene" in options:
+            names = resolve_scene_names(str(options["scene"]))
+            name = names[int(self.np_random.integers(len(names)))]
+        else:
+            name = self.scene_names[int(self.np_random.integers(len(self.scene_names)))]
+        self.sim = self._simulator(name)
+        if options.get("start_pose") is not None:
+            pose = tuple(float(v) for v in options["start_pose"])
+            if len(pose) != 3 or not all(math.isfinite(v) for v in pose):
+                raise ValueError(f"start_pose={options['start_pose']!r}: expected finite (x, y, yaw), m and rad")
+        else:
+            pose = self.sim.sample_start(self.np_random)
+        self._new_area = self.sim.reset(pose)  # type: ignore[arg-type]
+        self._steps = 0
+        self._collision = False
+        return self._observe()
+
+    def step(self, action: int) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
+        if self.sim is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.action_space.contains(action):
+            raise ValueError(
+                f"action {action!r} is not in Discrete(3): use 0 (move_forward), 1 (turn_left) "
+                "or 2 (turn_right)"
+            )
+        self._collision, self._new_area = self.sim.step(int(action))
+        self._steps += 1
+        obs, info = self._observe()
+        reward = float(self._new_area) if self.reward_type == "coverage" else 0.0
+        return obs, reward, False, False, info
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        if self.render_mode != "rgb_array":
+            return None
+        if self.sim is None:
+            raise RuntimeError("call reset() before render()")
+        frame = self._frame
+        h = self.camera.height
+        depth = (np.repeat(frame.depth, 3, axis=2) * 255.0).astype(np.uint8)
+        semantic = _PALETTE[frame.category]
+        return np.concatenate([frame.rgb, depth, semantic, self.topdown_image(h)], axis=1)
+
+    # -- helpers --------------------------------------------------------------------------
+    def _simulator(self, name: str) -> Simulator:
+        if name not in self._sims:
+            self._sims[name] = Simulator(load_scene(name), self.agent, self.camera)
+        return self._sims[name]
+
+    def _observe(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        assert self.sim is not None
+        frame = self.sim.render()
+        self._frame = frame
+        obs: dict[str, np.ndarray] = {}
+        for key in self.sensors:
+            obs[key] = {"rgb": frame.rgb, "depth": frame.depth, "semantic": frame.category,
+                        "instance": frame.instance}[key]
+        inst_cat = self.sim.renderer._instance_category
+        counts = np.bincount(frame.instance.ravel(), minlength=len(inst_cat))
+        counts[0] = 0
+        fractions = counts / frame.instance.size
+        ids = np.flatnonzero(counts)
+        ids = ids[np.argsort(-counts[ids], kind="stable")]
+        k = self.max_visible
+        vis_ids = np.zeros(k, dtype=np.int32)
+        vis_cat = np.zeros(k, dtype=np.int32)
+        vis_frac = np.zeros(k, dtype=np.float32)
+        top = ids[:k]
+        vis_ids[: len(top)] = top
+        vis_cat[: len(top)] = inst_cat[top]
+        vis_frac[: len(top)] = fractions[top]
+        x, y, yaw = self.sim.pose
+        info = {
+            "scene": self.sim.scene.name,
+            "step": self._steps,
+            "pose": np.array([x, y, yaw], dtype=np.float32),
+            "collision": bool(self._collision),
+            "area_seen": self.sim.topdown.seen_area,
+            "new_area": float(self._new_area),
+            "mean_depth": float(frame.depth.mean()),
+            "num_speaker_objects": int(np.count_nonzero(self._speaker[inst_cat[ids]])),
+            "num_visible": len(ids),
+            "visible_ids": vis_ids,
+            "visible_categories": vis_cat,
+            "visible_fractions": vis_frac,
+            "category_fractions": np.bincount(inst_cat, weights=fractions,
+                                              minlength=NUM_CATEGORIES).astype(np.float32),
+        }
+        return obs, info
+
+    def topdown_image(self, size: int) -> np.ndarray:
+        """The episode's top-down map as a ``(size, size, 3) uint8`` image: floor (light), seen
+        floor (green), obstacles (dark), trajectory (red), the agent and its heading (blue)."""
+        assert self.sim is not None
+        td = self.sim.topdown
+        rows, cols = td.floor.shape
+        img = np.full((rows, cols, 3), 40, dtype=np.uint8)
+        img[td.floor] = (200, 200, 200)
+        img[td.floor & ~td.free] = (150, 150, 150)
+        img[td.seen] = (120, 200, 120)
+        for (x0, y0), (x1, y1) in zip(td.trajectory[:-1], td.trajectory[1:]):
+            for t in np.linspace(0.0, 1.0, 4):
+                r = int((y0 + t * (y1 - y0) - td.origin[1]) / td.cell)
+                c = int((x0 + t * (x1 - x0) - td.origin[0]) / td.cell)
+                img[max(r - 1, 0):r + 1, max(c - 1, 0):c + 1] = (220, 40, 40)
+        x, y, yaw = self.sim.pose
+        for t in np.linspace(0.0, 0.5, 8):
+            r = int((y + t * math.sin(yaw) - td.origin[1]) / td.cell)
+            c = int((x + t * math.cos(yaw) - td.origin[0]) / td.cell)
+            img[max(r - 2, 0):r + 2, max(c - 2, 0):c + 2] = (40, 60, 230)
+        img = img[::-1]  # north up
+        scale = size / max(rows, cols)
+        out = np.full((size, size, 3), 40, dtype=np.uint8)
+        h, w = max(1, int(rows * scale)), max(1, int(cols * scale))
+        ri = np.minimum((np.arange(h) / scale).astype(int), rows - 1)
+        ci = np.minimum((np.arange(w) / scale).astype(int), cols - 1)
+        top, left = (size - h) // 2, (size - w) // 2
+        out[top:top + h, left:left + w] = img[ri][:, ci]
+        return out
+
+
+__all__ = ["MAX_DEPTH", "REWARDS", "SENSORS", "ExploreExplainEnv"]
