@@ -1,16 +1,19 @@
-"""Build a scene's navigable map from its mesh by vertical raycasting.
+"""Build a scene's navigable map from its mesh by raycasting, the way Recast voxelises.
 
-For every grid cell two rays are cast straight down from above the floor: one from the body's
-height, one from the camera's height. Faces are wound outwards (``ex2_gym.scenes.geometry``),
-so a ray that first meets a face from behind started inside a solid. A cell is
+A grid cell is blocked for the body when any surface lies in its column between
+``floor_z + step_height`` and ``floor_z + body_height``. Two kinds of rays find them:
 
-- *interior* when the body ray meets anything (there is a floor or furniture below);
-- *free* when the body ray meets a floor, front-facing, within ``step_height`` of the floor
-  level: the column the body occupies is empty;
-- an *occluder* when the camera ray starts inside a solid (a wall, a wardrobe) or meets
-  nothing: such cells hide what lies behind them at eye level.
+- *horizontal scan lines* along every grid row and column at heights spaced
+  :data:`SCAN_STEP` apart through that band, listing all their crossings with the mesh: each
+  crossing blocks its cell (walls, legs, panels: every non-horizontal surface);
+- one *vertical ray* per cell, cast down from the body's height: a first hit above the step
+  height (a table top, a bed) or on the back of a face (the ray started inside a solid) blocks
+  the cell, and a hit at all marks the cell *interior* (there is a floor below).
 
-The method works on any mesh with outward normals: procedural houses and loaded datasets alike.
+Scan lines at camera height mark the *occluders*: cells with a surface at eye level, which
+hide what lies behind them. Nothing here depends on solids being closed or faces not touching
+(walls standing on the floor share its plane), so it applies to procedural houses and to
+scanned datasets alike.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from ex2_gym.scenes.scene import NavigableMap
 
 DEFAULT_CELL = 0.025  # m; Habitat's navmesh cell is 0.05, half of it keeps 4 cm jambs visible
 STEP_HEIGHT = 0.10  # m; bumps lower than this do not block the body
+SCAN_STEP = 0.1  # m between horizontal scan lines through the body's height band
 
 
 def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -50,34 +54,52 @@ def build_navmap(
     cols, rows = (np.ceil((hi - lo) / cell)).astype(int)
     xs = lo[0] + (np.arange(cols) + 0.5) * cell
     ys = lo[1] + (np.arange(rows) + 0.5) * cell
-    gx, gy = np.meshgrid(xs, ys)
-    n = gx.size
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(
         o3d.core.Tensor(np.ascontiguousarray(vertices, dtype=np.float32)),
         o3d.core.Tensor(np.ascontiguousarray(faces, dtype=np.uint32)),
     )
     normals_z = face_normals(vertices, faces)[:, 2]
-
-    def cast_down(z0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        rays = np.zeros((n, 6), dtype=np.float32)
-        rays[:, 0], rays[:, 1], rays[:, 2] = gx.ravel(), gy.ravel(), z0
-        rays[:, 5] = -1.0
-        out = scene.cast_rays(o3d.core.Tensor(rays))
-        t = out["t_hit"].numpy()
-        hit = np.isfinite(t)
-        prim = out["primitive_ids"].numpy().astype(np.int64)
-        nz = np.where(hit, normals_z[np.where(hit, prim, 0)], 0.0)
-        return hit, z0 - np.where(hit, t, 0.0), nz
-
-    hit_b, z_b, nz_b = cast_down(floor_z + body_height)
-    free = hit_b & (nz_b > 0.5) & (z_b <= floor_z + step_height) & (z_b >= floor_z - step_height)
-    hit_c, _, nz_c = cast_down(floor_z + camera_height)
-    occluder = ~hit_c | (nz_c <= 0.0)
     shape = (rows, cols)
+
+    # Vertical rays.
+    gx, gy = np.meshgrid(xs, ys)
+    rays = np.zeros((gx.size, 6), dtype=np.float32)
+    rays[:, 0], rays[:, 1], rays[:, 2] = gx.ravel(), gy.ravel(), floor_z + body_height
+    rays[:, 5] = -1.0
+    out = scene.cast_rays(o3d.core.Tensor(rays))
+    t = out["t_hit"].numpy()
+    interior = np.isfinite(t)
+    prim = out["primitive_ids"].numpy().astype(np.int64)
+    nz = np.where(interior, normals_z[np.where(interior, prim, 0)], 0.0)
+    top = floor_z + body_height - np.where(interior, t, 0.0)
+    blocked = interior & ((top > floor_z + step_height) | (nz <= 0.0))
+    blocked = blocked.reshape(shape)
+    interior = interior.reshape(shape)
+
+    def scan(z: float) -> np.ndarray:
+        """Cells crossed by a surface at height ``z`` (scan lines along rows and columns)."""
+        hits = np.zeros(shape, dtype=bool)
+        along_x = np.zeros((rows, 6), dtype=np.float32)
+        along_x[:, 0], along_x[:, 1], along_x[:, 2], along_x[:, 3] = lo[0], ys, z, 1.0
+        along_y = np.zeros((cols, 6), dtype=np.float32)
+        along_y[:, 0], along_y[:, 1], along_y[:, 2], along_y[:, 4] = xs, lo[1], z, 1.0
+        for lines, axis in ((along_x, 0), (along_y, 1)):
+            res = scene.list_intersections(o3d.core.Tensor(lines))
+            ids = res["ray_ids"].numpy().astype(np.int64)
+            k = np.minimum((res["t_hit"].numpy() / cell).astype(np.int64), (cols, rows)[axis] - 1)
+            if axis == 0:
+                hits[ids, k] = True
+            else:
+                hits[k, ids] = True
+        return hits
+
+    n_scan = max(1, int(np.ceil((body_height - step_height) / SCAN_STEP)))
+    for z in np.linspace(floor_z + step_height + 0.02, floor_z + body_height, n_scan):
+        blocked |= scan(float(z))
+    occluder = ~interior | scan(floor_z + camera_height)
     return NavigableMap(
         origin=(float(lo[0]), float(lo[1])), cell=cell, floor_z=floor_z,
         body_radius=body_radius, body_height=body_height, camera_height=camera_height,
-        interior=hit_b.reshape(shape), free=free.reshape(shape),
-        occluder=occluder.reshape(shape),
+        interior=interior, free=interior & ~blocked, occluder=occluder,
     )

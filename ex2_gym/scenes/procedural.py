@@ -631,7 +631,7 @@ def generate_house(split: str, index: int) -> Scene:
 
 def _try_house(rng: np.random.Generator, name: str) -> Scene | None:
     n_rooms = int(rng.integers(3, 9))
-    area = float(np.clip(n_rooms * rng.uniform(24.0, 34.0), 90.0, 300.0))
+    area = float(np.clip(n_rooms * rng.uniform(26.0, 36.0), 100.0, 300.0))
     drop_corner = n_rooms >= 4 and rng.random() < 0.4
     aspect = float(rng.uniform(1.0, 1.7))
     W = round(math.sqrt(area * aspect) * 20) / 20

@@ -121,9 +121,10 @@ class NavigableMap:
         return self._clearance
 
     def navigable(self) -> np.ndarray:
-        """Cells where the body's centre may stand: clear by its radius plus half a cell's
-        diagonal (so a body anywhere in the cell cannot touch geometry)."""
-        return self.clearance() >= self.body_radius + self.cell * 0.7072
+        """Cells where the body's centre may stand: clear by its radius plus a cell's diagonal
+        (half for the centre anywhere in its cell, half for the surface anywhere in the blocked
+        cell), so that the body cannot touch geometry."""
+        return self.clearance() >= self.body_radius + self.cell * 1.4143
 
     def world_to_cell(self, x: np.ndarray | float, y: np.ndarray | float) -> tuple[Any, Any]:
         """Row and column indices of world points (may fall outside the grid)."""

@@ -1,0 +1,141 @@
+"""``ex2-preview``: a picture of a scene: the agent's RGB, depth and semantic views, and a
+labelled top-down map of the whole scene (room types, object categories)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ex2_gym.scenes import Scene, SceneFileError, load_scene
+from ex2_gym.sim import CameraConfig, Simulator
+from ex2_gym.taxonomy import CONTEXTUAL_CATEGORIES, MPCAT40, PALETTE
+
+
+def _best_view(sim: Simulator, tries: int = 64, seed: int = 0) -> tuple[float, float, float]:
+    """The start pose, among ``tries`` drawn from a fixed seed, that sees the most categories."""
+    rng = np.random.default_rng(seed)
+    best, best_score = sim.sample_start(rng), -1
+    for _ in range(tries):
+        pose = sim.sample_start(rng)
+        sim.reset(pose)
+        cats = np.unique(sim.render().category)
+        score = sum(MPCAT40[c] not in CONTEXTUAL_CATEGORIES for c in cats)
+        if score > best_score:
+            best, best_score = pose, score
+    return best
+
+
+def topdown_semantic(scene: Scene, cell: float = 0.03) -> tuple[np.ndarray, tuple[float, float, float, float]]:
+    """An orthographic top view (``uint8 (H, W, 3)``) coloured by mpcat40 category and shaded by
+    height, cast from below the ceiling; and its extent ``(x0, x1, y0, y1)``."""
+    from ex2_gym._open3d import import_open3d
+
+    o3d = import_open3d()
+    rc = o3d.t.geometry.RaycastingScene()
+    rc.add_triangles(o3d.core.Tensor(scene.vertices.astype(np.float32)),
+                     o3d.core.Tensor(scene.faces.astype(np.uint32)))
+    lo, hi = scene.vertices[:, :2].min(0), scene.vertices[:, :2].max(0)
+    xs = np.arange(lo[0], hi[0], cell) + cell / 2
+    ys = np.arange(lo[1], hi[1], cell) + cell / 2
+    gx, gy = np.meshgrid(xs, ys[::-1])
+    cat = scene.instance_category
+    ceiling = {i.id for i in scene.instances if i.category_name == "ceiling"}
+    top = float(min((scene.vertices[scene.faces[scene.face_instance == i]][..., 2].min()
+                     for i in ceiling), default=scene.vertices[:, 2].max()))
+    top = min(top - 0.01, 2.25)  # below ceiling beams and lamps' shades
+    rays = np.zeros((gx.size, 6), dtype=np.float32)
+    rays[:, 0], rays[:, 1], rays[:, 2], rays[:, 5] = gx.ravel(), gy.ravel(), top, -1.0
+    out = rc.cast_rays(o3d.core.Tensor(rays))
+    t = out["t_hit"].numpy()
+    prim = out["primitive_ids"].numpy().astype(np.int64)
+    hit = np.isfinite(t)
+    c = np.where(hit, cat[scene.face_instance[np.where(hit, prim, 0)]], 0)
+    height = np.where(hit, top - t, 0.0)
+    col = np.asarray(PALETTE, dtype=np.float32)[c] * (0.6 + 0.4 * np.clip(height / 2.0, 0, 1))[:, None]
+    name = np.asarray(MPCAT40)[c]
+    col[name == "floor"] = (228.0, 226.0, 220.0)
+    col[(name == "wall") | (name == "void")] = (30.0, 30.0, 30.0)
+    col[~hit] = 255.0
+    nav = scene.navmap  # walls: cells whose geometry fills eye height (ray starts inside them)
+    r, cc = nav.world_to_cell(gx.ravel(), gy.ravel())
+    inside = (r >= 0) & (r < nav.shape[0]) & (cc >= 0) & (cc < nav.shape[1])
+    wall = np.zeros(len(r), dtype=bool)
+    wall[inside] = (nav.occluder & nav.interior)[r[inside], cc[inside]] & (name[inside] == "floor")
+    col[wall] = (30.0, 30.0, 30.0)
+    img = col.reshape(gx.shape + (3,)).astype(np.uint8)
+    return img, (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
+
+
+def write_preview(scene: Scene, out: Path, size: int = 256) -> Path:
+    """Write the preview PNG of ``scene`` to ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sim = Simulator(scene, camera=CameraConfig(size, size))
+    pose = _best_view(sim)
+    sim.reset(pose)
+    frame = sim.render()
+    semantic = np.asarray(PALETTE, dtype=np.uint8)[frame.category]
+    fig = plt.figure(figsize=(16, 9), dpi=100)
+    grid = fig.add_gridspec(2, 3, height_ratios=[1, 1.9])
+    for k, (img, title) in enumerate(((frame.rgb, "RGB"), (frame.depth[..., 0], "depth (normalised)"),
+                                      (semantic, "semantic (mpcat40)"))):
+        ax = fig.add_subplot(grid[0, k])
+        ax.imshow(img, cmap="gray" if img.ndim == 2 else None, vmin=0, vmax=1 if img.ndim == 2 else None)
+        ax.set_title(title)
+        ax.axis("off")
+    ax = fig.add_subplot(grid[1, :])
+    top, extent = topdown_semantic(scene)
+    ax.imshow(top, extent=extent)
+    for room in scene.rooms:
+        p = np.asarray(room.footprint)
+        cx, cy = p.mean(0)
+        ax.text(cx, cy, room.type.replace("_", " "), ha="center", va="center", fontsize=11,
+                weight="bold", color="black", bbox={"facecolor": "white", "alpha": 0.7, "pad": 2})
+    centroids: dict[int, np.ndarray] = {}
+    tri_centres = scene.vertices[scene.faces].mean(axis=1)
+    for inst in scene.instances:
+        if inst.category_name in CONTEXTUAL_CATEGORIES or inst.category_name in ("lighting", "beam"):
+            continue
+        centroids[inst.id] = tri_centres[scene.face_instance == inst.id][:, :2].mean(0)
+    for iid, (x, y) in centroids.items():
+        name = scene.instances[iid - 1].category_name
+        ax.text(x, y, name, ha="center", va="center", fontsize=6.5, color="black")
+    x, y, yaw = pose
+    ax.annotate("", xy=(x + 0.7 * math.cos(yaw), y + 0.7 * math.sin(yaw)), xytext=(x, y),
+                arrowprops={"arrowstyle": "->", "color": "red", "lw": 2})
+    ax.plot([x], [y], "o", color="red")
+    ax.set_title(f"{scene.name}: {len(scene.rooms)} rooms, {len(scene.instances)} instances, "
+                 f"{scene.navigable_area:.0f} m² navigable (agent: red arrow)")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="ex2-preview", description=__doc__)
+    parser.add_argument("scene", help="a procedural house (e.g. test/07) or an .ex2scene file")
+    parser.add_argument("-o", "--out", type=Path, default=Path("preview.png"), help="PNG to write")
+    parser.add_argument("--size", type=int, default=256, help="view resolution in pixels")
+    args = parser.parse_args(argv)
+    try:
+        scene = load_scene(args.scene)
+    except (ValueError, SceneFileError) as exc:
+        parser.exit(2, f"ex2-preview: error: {exc}\n")
+    path = write_preview(scene, args.out, args.size)
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
