@@ -5,7 +5,8 @@ resized to 84x84, stacked over the last 4 steps. :func:`paper_preprocessing` com
 
 1. :class:`GrayDepth84`: RGB to grayscale (ITU-R BT.601 luma) and depth to 0..255, a centre
    crop to a square, a bilinear resize to 84x84, as ``uint8 (2, 84, 84)`` channels-first;
-2. Gymnasium's ``FrameStackObservation`` over 4 steps (zeros before the first);
+2. Gymnasium's ``FrameStackObservation`` over 4 steps (at reset, the first observation
+   fills the stack, as in Atari-style stacking);
 3. Gymnasium's ``ReshapeObservation`` to ``uint8 (8, 84, 84)``, frames oldest first, each as
    (gray, depth): an image that stable-baselines3's ``CnnPolicy`` reads channels-first.
 """
@@ -71,5 +72,5 @@ def paper_preprocessing(env: gym.Env[Any, Any], size: int = PAPER_SIZE, stack: i
     """Wrap an ``ExploreExplain-v0`` env with the paper's preprocessing (module docstring)."""
     if stack < 1:
         raise ValueError(f"stack={stack!r}: expected at least 1 frame")
-    wrapped = FrameStackObservation(GrayDepth84(env, size), stack_size=stack)
+    wrapped = FrameStackObservation(GrayDepth84(env, size), stack_size=stack, padding_type="reset")
     return ReshapeObservation(wrapped, (2 * stack, size, size))
