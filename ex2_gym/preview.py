@@ -1,5 +1,8 @@
 """``ex2-preview``: a picture of a scene: the agent's RGB, depth and semantic views, and a
-labelled top-down map of the whole scene (room types, object categories)."""
+labelled top-down map of the whole scene (room types, object categories).
+
+With ``--steps N`` it first runs an episode of N uniformly random actions from ``--seed`` and
+draws the trajectory and the area seen on the map; the views are then the agent's last ones."""
 
 from __future__ import annotations
 
@@ -70,16 +73,22 @@ def topdown_semantic(scene: Scene, cell: float = 0.03) -> tuple[np.ndarray, tupl
     return img, (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
 
 
-def write_preview(scene: Scene, out: Path, size: int = 256) -> Path:
-    """Write the preview PNG of ``scene`` to ``out``."""
+def write_preview(scene: Scene, out: Path, size: int = 256, steps: int = 0, seed: int = 0) -> Path:
+    """Write the preview PNG of ``scene`` to ``out`` (after a random episode of ``steps``)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     sim = Simulator(scene, camera=CameraConfig(size, size))
-    pose = _best_view(sim)
-    sim.reset(pose)
+    if steps > 0:
+        rng = np.random.default_rng(seed)
+        sim.reset(sim.sample_start(rng))
+        for action in rng.integers(0, 3, size=steps):
+            sim.step(int(action))
+    else:
+        sim.reset(_best_view(sim))
+    pose = sim.pose
     frame = sim.render()
     semantic = np.asarray(PALETTE, dtype=np.uint8)[frame.category]
     fig = plt.figure(figsize=(16, 9), dpi=100)
@@ -107,12 +116,26 @@ def write_preview(scene: Scene, out: Path, size: int = 256) -> Path:
     for iid, (x, y) in centroids.items():
         name = scene.instances[iid - 1].category_name
         ax.text(x, y, name, ha="center", va="center", fontsize=6.5, color="black")
+    td = sim.topdown
+    if steps > 0:
+        rows, cols = td.seen.shape
+        seen = np.zeros((rows, cols, 4), dtype=np.float32)
+        seen[td.seen] = (0.1, 0.8, 0.2, 0.35)
+        ax.imshow(seen[::-1], extent=(td.origin[0], td.origin[0] + cols * td.cell,
+                                       td.origin[1], td.origin[1] + rows * td.cell))
+        path = np.asarray(td.trajectory)
+        ax.plot(path[:, 0], path[:, 1], "-", color="red", lw=1.2, alpha=0.8)
+        ax.set_xlim(extent[0], extent[1])
+        ax.set_ylim(extent[2], extent[3])
     x, y, yaw = pose
     ax.annotate("", xy=(x + 0.7 * math.cos(yaw), y + 0.7 * math.sin(yaw)), xytext=(x, y),
                 arrowprops={"arrowstyle": "->", "color": "red", "lw": 2})
     ax.plot([x], [y], "o", color="red")
-    ax.set_title(f"{scene.name}: {len(scene.rooms)} rooms, {len(scene.instances)} instances, "
-                 f"{scene.navigable_area:.0f} m² navigable (agent: red arrow)")
+    title = (f"{scene.name}: {len(scene.rooms)} rooms, {len(scene.instances)} instances, "
+             f"{scene.navigable_area:.0f} m² navigable (agent: red arrow)")
+    if steps > 0:
+        title += f"; random agent, {steps} steps: {td.seen_area:.1f} m² seen (green)"
+    ax.set_title(title)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     fig.tight_layout()
@@ -127,12 +150,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("scene", help="a procedural house (e.g. test/07) or an .ex2scene file")
     parser.add_argument("-o", "--out", type=Path, default=Path("preview.png"), help="PNG to write")
     parser.add_argument("--size", type=int, default=256, help="view resolution in pixels")
+    parser.add_argument("--steps", type=int, default=0,
+                        help="run an episode of this many random actions first (0: best view)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the episode's start and actions")
     args = parser.parse_args(argv)
+    if args.steps < 0 or not 16 <= args.size <= 2048:
+        parser.error("--steps must be >= 0 and --size within 16..2048")
     try:
         scene = load_scene(args.scene)
     except (ValueError, SceneFileError) as exc:
         parser.exit(2, f"ex2-preview: error: {exc}\n")
-    path = write_preview(scene, args.out, args.size)
+    path = write_preview(scene, args.out, args.size, args.steps, args.seed)
     print(f"wrote {path}")
     return 0
 

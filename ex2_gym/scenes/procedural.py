@@ -13,7 +13,8 @@ A house is a pure function of its split, its index and :data:`GENERATOR_VERSION`
    walls or freely by rejection sampling: footprints never overlap, keep doorways clear, and
    each placement must leave the room's doorways connected for the agent's body.
 5. **Navigable map** by raycasting the finished mesh (``ex2_gym.scenes.navmap``); a house whose
-   rooms are not all reachable is regenerated from the next attempt seed.
+   rooms are not all reachable, or whose navigable area falls outside
+   :data:`NAVIGABLE_AREA`, is regenerated from the next attempt seed.
 
 Splits: ``train`` 61, ``val`` 11, ``test`` 18 houses (Matterport3D's split sizes), named like
 ``test/07``.
@@ -44,6 +45,7 @@ SPLITS: Final[dict[str, int]] = {"train": 61, "val": 11, "test": 18}
 WALL_T: Final[float] = 0.06  # thickness of one room's wall slab (a shared wall is two slabs)
 DOOR_H: Final[float] = 2.1
 MIN_ROOM: Final[float] = 2.6
+NAVIGABLE_AREA: Final[tuple[float, float]] = (55.0, 290.0)  # m², a margin inside 50..300
 CLEAR: Final[float] = 0.22  # body radius plus a margin, for the placement connectivity check
 
 
@@ -675,6 +677,8 @@ def _try_house(rng: np.random.Generator, name: str) -> Scene | None:
     v, f, fi, fm, mats = h.mesh.build()
     navmap = build_navmap(v, f)
     nav = largest_component(navmap.navigable())
+    if not NAVIGABLE_AREA[0] <= nav.sum() * navmap.cell**2 <= NAVIGABLE_AREA[1]:
+        return None
     for p in plans:  # every room must be reachable
         r0, c0 = navmap.world_to_cell(p.interior.x0, p.interior.y0)
         r1, c1 = navmap.world_to_cell(p.interior.x1, p.interior.y1)

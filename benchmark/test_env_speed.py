@@ -1,0 +1,111 @@
+"""Performance benchmarks of issue #2 (pytest-benchmark). Run:
+
+    python -m pytest benchmark/ --benchmark-only --benchmark-columns=median,iqr,mean,rounds
+
+Figures and targets are written down in ``benchmark/README.md``.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import ex2_gym  # noqa: F401
+
+os.environ.setdefault("EX2_GYM_CACHE", tempfile.mkdtemp(prefix="ex2-bench-cache-"))
+SCENE = "test/07"
+SENSORS = ("rgb", "depth", "semantic")
+STEPS = 200
+
+
+def _env(res: int) -> gym.Env:
+    env = gym.make("ExploreExplain-v0", scene=SCENE, width=res, height=res, sensors=SENSORS)
+    env.reset(seed=0)
+    return env
+
+
+def _actions(n: int) -> np.ndarray:
+    return np.random.default_rng(0).choice(3, size=n, p=[0.6, 0.2, 0.2])
+
+
+@pytest.mark.parametrize("res", [84, 128, 256])
+def test_env_step(benchmark, res):
+    """``env.step`` with RGB-D + semantic, one process: 200 steps per round."""
+    env = _env(res)
+    actions = _actions(STEPS)
+
+    def run() -> None:
+        for a in actions:
+            env.step(int(a))
+
+    benchmark.pedantic(run, rounds=15, warmup_rounds=1)
+    benchmark.extra_info["steps_per_s"] = STEPS / benchmark.stats.stats.median
+
+
+@pytest.mark.parametrize("res", [84, 128, 256])
+def test_bare_cast_rays(benchmark, res):
+    """Open3D's ``RaycastingScene.cast_rays`` for the same camera rays: the renderer's limit."""
+    env = _env(res)
+    sim = env.unwrapped.sim
+    poses = []
+    for a in _actions(STEPS):
+        env.step(int(a))
+        poses.append(sim.pose)
+
+    def run() -> None:
+        for x, y, yaw in poses:
+            sim.renderer.cast(x, y, sim.agent.camera_height, yaw)
+
+    benchmark.pedantic(run, rounds=15, warmup_rounds=1)
+    benchmark.extra_info["casts_per_s"] = STEPS / benchmark.stats.stats.median
+
+
+@pytest.mark.parametrize("num_envs", [1, 2])
+def test_async_vector_env(benchmark, num_envs):
+    """``AsyncVectorEnv`` of ``num_envs`` at 128x128: 100 vector steps per round."""
+    fns = [lambda: gym.make("ExploreExplain-v0", scene=SCENE, sensors=SENSORS)] * num_envs
+    envs = gym.vector.AsyncVectorEnv(fns) if num_envs > 1 else gym.vector.SyncVectorEnv(fns)
+    envs.reset(seed=list(range(num_envs)))
+    actions = _actions(100 * num_envs).reshape(100, num_envs)
+
+    def run() -> None:
+        for a in actions:
+            envs.step(a)
+
+    try:
+        benchmark.pedantic(run, rounds=8, warmup_rounds=1)
+    finally:
+        envs.close()
+    benchmark.extra_info["env_steps_per_s"] = 100 * num_envs / benchmark.stats.stats.median
+
+
+def test_house_generation(benchmark):
+    """Building one procedural house (layout, furniture, navigable map), no cache."""
+    from ex2_gym.scenes.procedural import generate_house
+
+    indices = iter(range(10_000))
+    benchmark.pedantic(lambda: generate_house("train", next(indices) % 61), rounds=20, warmup_rounds=1)
+
+
+def test_resident_memory_of_one_env_process(benchmark):
+    """Peak resident memory (VmHWM) of a process that makes an env and runs 300 steps."""
+    code = (
+        "import gymnasium as gym, ex2_gym\n"
+        f"env = gym.make('ExploreExplain-v0', scene='{SCENE}', sensors={SENSORS!r})\n"
+        "env.reset(seed=0)\n"
+        "for i in range(300): env.step(i % 3)\n"
+        "print([l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1])\n"
+    )
+
+    def run() -> int:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        return int(out.stdout.strip().splitlines()[-1])
+
+    kib = benchmark.pedantic(run, rounds=3)
+    benchmark.extra_info["peak_rss_mb"] = kib / 1024
