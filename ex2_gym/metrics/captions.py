@@ -1,0 +1,210 @@
+"""Caption scorers of the eX² paper (Section IV-B, Table II): coverage, diversity, loquacity.
+
+Notation: ``n`` is the noun set of a caption (``ex2_gym.metrics.language``), ``c*`` the set of
+ground-truth categories in view.
+
+- **Intersection score** I(A, B): the optimal one-to-one assignment between A and B found by
+  the Hungarian algorithm (``scipy.optimize.linear_sum_assignment``, maximising); I is the
+  sum of the assigned *profits*. By default a profit is the GloVe cosine similarity clipped
+  at 0 (``profit_threshold=None``); with ``profit_threshold=τ`` a similarity below τ gives 0.
+  Identical words have profit 1, so I(A, A) = #A.
+- **Coverage** Cov(n, c*) = I(n, c*) / #c*. Cov>p% keeps in c* only the categories whose pixels
+  cover more than p% of the image (p in 1, 3, 5, 10). c* is drawn from the 15 speaker
+  categories by default, or from every mpcat40 object category.
+- **Diversity** Div(n_t, n_{t+1}) = 1 − I(n_t, n_{t+1}) / (#n_t + #n_{t+1} − I(n_t, n_{t+1}))
+  for consecutive captions of an episode (a soft Jaccard distance).
+- **Loquacity**: the number of captions in an episode.
+
+Edge cases (each tested):
+
+- a caption without nouns: I = 0, so its coverage is 0 when c* is not empty;
+- an empty c*: the caption is left out of that Cov>p% mean and counted in ``skipped``;
+- two captions without nouns: Div = 0 (nothing differs); one empty and one not: Div = 1;
+- an episode with fewer than two captions has no diversity (``None``), and one without
+  captions no coverage (``None``); both are left out of the means over episodes;
+- repeated nouns count once (noun sets); words without a GloVe vector only match themselves.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Final
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from ex2_gym.metrics.language import WordVectors, extract_nouns
+from ex2_gym.taxonomy import OBJECT_CATEGORIES, SPEAKER_CATEGORIES
+
+AREA_THRESHOLDS: Final[tuple[float, ...]] = (0.01, 0.03, 0.05, 0.10)
+
+
+def coverage_key(threshold: float) -> str:
+    """``0.03`` -> ``"cov>3%"``."""
+    return f"cov>{threshold * 100:g}%"
+
+
+@dataclass(frozen=True)
+class CaptionScoring:
+    """How captions are scored (every field is written into the results)."""
+
+    categories: tuple[str, ...] = SPEAKER_CATEGORIES
+    thresholds: tuple[float, ...] = AREA_THRESHOLDS
+    profit_threshold: float | None = None
+
+    @classmethod
+    def all_objects(cls) -> CaptionScoring:
+        """c* from every mpcat40 object category instead of the 15 speaker ones."""
+        return cls(categories=OBJECT_CATEGORIES)
+
+
+def _assignment(profit: np.ndarray, profit_threshold: float | None) -> float:
+    if profit.size == 0:
+        return 0.0
+    if profit_threshold is None:
+        profit = np.maximum(profit, 0.0)
+    else:
+        profit = np.where(profit >= profit_threshold, profit, 0.0)
+    if 1 in profit.shape:  # one word on a side: the best single match
+        return float(profit.max())
+    rows, cols = linear_sum_assignment(profit, maximize=True)
+    return float(profit[rows, cols].sum())
+
+
+def intersection_score(a: Iterable[str], b: Iterable[str], vectors: WordVectors,
+                       profit_threshold: float | None = None) -> float:
+    """I(A, B): the maximal total profit of a one-to-one assignment (module docstring)."""
+    sa, sb = sorted(set(a)), sorted(set(b))
+    if not sa or not sb:
+        return 0.0
+    return _assignment(vectors.similarity(sa, sb), profit_threshold)
+
+
+def coverage(nouns: Iterable[str], categories: Iterable[str], vectors: WordVectors,
+             profit_threshold: float | None = None) -> float | None:
+    """Cov(n, c*) = I(n, c*) / #c*; ``None`` when c* is empty."""
+    cs = set(categories)
+    if not cs:
+        return None
+    return intersection_score(nouns, cs, vectors, profit_threshold) / len(cs)
+
+
+def diversity(a: Iterable[str], b: Iterable[str], vectors: WordVectors,
+              profit_threshold: float | None = None) -> float:
+    """Div(n_t, n_{t+1}) = 1 − I / (#n_t + #n_{t+1} − I); 0 for two empty sets."""
+    sa, sb = set(a), set(b)
+    return _diversity_from(len(sa), len(sb), intersection_score(sa, sb, vectors, profit_threshold))
+
+
+def _diversity_from(na: int, nb: int, i: float) -> float:
+    union = na + nb - i
+    if union <= 1e-12:
+        return 0.0
+    return float(min(max(1.0 - i / union, 0.0), 1.0))
+
+
+def categories_in_view(fractions: dict[str, float], threshold: float,
+                       categories: Sequence[str]) -> list[str]:
+    """The categories among ``categories`` whose pixel fraction exceeds ``threshold``."""
+    return [c for c in categories if fractions.get(c, 0.0) > threshold]
+
+
+@dataclass(frozen=True)
+class Caption:
+    """One utterance: the step it was said at, its text, and the view's pixel fraction per
+    mpcat40 category name."""
+
+    step: int
+    text: str
+    category_fractions: dict[str, float]
+
+
+@dataclass(frozen=True)
+class EpisodeSpeech:
+    episode: str
+    captions: tuple[Caption, ...]
+
+
+@dataclass
+class EpisodeScores:
+    """Per-episode values; ``None`` where a measure is undefined (see the module docstring)."""
+
+    episode: str
+    coverage: dict[str, float | None]
+    skipped: dict[str, int]
+    diversity: float | None
+    loquacity: int
+    nouns: list[list[str]] = field(default_factory=list)
+
+
+def score_episodes(episodes: Sequence[EpisodeSpeech], scoring: CaptionScoring = CaptionScoring(),
+                   vectors: WordVectors | None = None) -> list[EpisodeScores]:
+    """Score every episode; spaCy parses all captions in one batched pass."""
+    vectors = vectors or WordVectors.glove()
+    texts = [c.text for e in episodes for c in e.captions]
+    all_nouns = extract_nouns(texts)
+    out: list[EpisodeScores] = []
+    k = 0
+    pt = scoring.profit_threshold
+    cat_rows = vectors.rows(scoring.categories)
+    lowest = min(scoring.thresholds) if scoring.thresholds else 0.0
+    for ep in episodes:
+        nouns = all_nouns[k:k + len(ep.captions)]
+        k += len(ep.captions)
+        noun_rows = [vectors.rows(sorted(n)) for n in nouns]
+        values: dict[str, list[float]] = {coverage_key(th): [] for th in scoring.thresholds}
+        for cap, rows in zip(ep.captions, noun_rows):
+            frac = np.array([cap.category_fractions.get(c, 0.0) for c in scoring.categories])
+            in_view = np.flatnonzero(frac > lowest)
+            if len(in_view) == 0:
+                continue
+            sims = vectors.similarity_rows(rows, cat_rows[in_view])  # once per caption
+            for th in scoring.thresholds:
+                keep = frac[in_view] > th
+                n_cat = int(keep.sum())
+                if n_cat:
+                    values[coverage_key(th)].append(_assignment(sims[:, keep], pt) / n_cat)
+        cov = {key: (float(np.mean(v)) if v else None) for key, v in values.items()}
+        skipped = {key: len(ep.captions) - len(v) for key, v in values.items()}
+        divs = [_diversity_from(len(a), len(b), _assignment(vectors.similarity_rows(a, b), pt))
+                for a, b in zip(noun_rows[:-1], noun_rows[1:])]
+        out.append(EpisodeScores(
+            episode=ep.episode, coverage=cov, skipped=skipped,
+            diversity=float(np.mean(divs)) if divs else None, loquacity=len(ep.captions),
+            nouns=[sorted(n) for n in nouns],
+        ))
+    return out
+
+
+@dataclass(frozen=True)
+class Summary:
+    """A mean over episodes with the half-width of its 95% confidence interval (Student t)."""
+
+    mean: float | None
+    ci95: float | None
+    n: int
+
+
+def mean_ci95(values: Iterable[float | None]) -> Summary:
+    """Mean and 95% CI half-width of the defined values (``None`` ones left out)."""
+    xs = np.array([v for v in values if v is not None], dtype=np.float64)
+    if len(xs) == 0:
+        return Summary(None, None, 0)
+    if len(xs) == 1:
+        return Summary(float(xs[0]), None, 1)
+    from scipy.stats import t
+
+    half = float(t.ppf(0.975, len(xs) - 1) * xs.std(ddof=1) / math.sqrt(len(xs)))
+    return Summary(float(xs.mean()), half, len(xs))
+
+
+def summarise(scores: Sequence[EpisodeScores], scoring: CaptionScoring = CaptionScoring()
+              ) -> dict[str, Summary]:
+    """Means with 95% CIs over episodes of every measure: Cov>p%, div, loquacity."""
+    out = {coverage_key(th): mean_ci95(s.coverage[coverage_key(th)] for s in scores)
+           for th in scoring.thresholds}
+    out["div"] = mean_ci95(s.diversity for s in scores)
+    out["loquacity"] = mean_ci95(float(s.loquacity) for s in scores)
+    return out

@@ -1,0 +1,215 @@
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ex2_gym.metrics.captions import (
+    Caption, CaptionScoring, EpisodeSpeech, coverage, diversity, intersection_score,
+    score_episodes, summarise,
+)
+from ex2_gym.metrics.language import WordVectors, extract_nouns
+from ex2_gym.metrics.records import RecordError, dump_speech_records, parse_speech_records
+
+
+@pytest.fixture(scope="module")
+def vec() -> WordVectors:
+    return WordVectors.glove()
+
+
+def cos(vec: WordVectors, a: str, b: str) -> float:
+    va, vb = vec.vector(a), vec.vector(b)
+    return float(va @ vb)
+
+
+def test_identical_sets_cover_fully_and_do_not_differ(vec):
+    s = {"bed", "chair", "sofa"}
+    assert intersection_score(s, s, vec) == pytest.approx(3.0)
+    assert coverage(s, s, vec) == pytest.approx(1.0)
+    assert diversity(s, s, vec) == pytest.approx(0.0)
+
+
+def test_a_synonym_scores_its_cosine(vec):
+    c = cos(vec, "couch", "sofa")
+    assert 0.0 < c < 1.0
+    assert coverage({"couch"}, {"sofa"}, vec) == pytest.approx(c)
+    assert diversity({"couch"}, {"sofa"}, vec) == pytest.approx(1 - c / (2 - c))
+
+
+def test_hand_computed_assignment(vec):
+    n, cats = {"couch", "lamp"}, {"sofa", "bed", "lighting"}
+    profit = np.maximum(np.array([[cos(vec, a, b) for b in sorted(cats)] for a in sorted(n)]), 0)
+    import itertools
+
+    best = max(sum(profit[i, p[i]] for i in range(2)) for p in itertools.permutations(range(3), 2))
+    assert coverage(n, cats, vec) == pytest.approx(best / 3)
+
+
+def test_disjoint_unrelated_sets_are_nearly_fully_diverse(vec):
+    d = diversity({"toilet", "bathtub"}, {"galaxy", "election"}, vec)
+    assert d > 0.85
+
+
+def test_multiword_categories_and_words_without_vectors(vec):
+    expected = (vec._raw("chest") + vec._raw("drawers")) / 2
+    np.testing.assert_allclose(vec.vector("chest_of_drawers"), expected / np.linalg.norm(expected))
+    assert vec.vector("tv_monitor") is not None
+    assert vec.vector("zzqxvv") is None
+    assert coverage({"zzqxvv"}, {"chair"}, vec) == 0.0
+    assert coverage({"zzqxvv"}, {"zzqxvv"}, vec) == 1.0  # identical strings match
+
+
+def test_profit_threshold_zeroes_weak_matches(vec):
+    c = cos(vec, "couch", "sofa")
+    assert coverage({"couch"}, {"sofa"}, vec, profit_threshold=c + 0.01) == 0.0
+    assert coverage({"couch"}, {"sofa"}, vec, profit_threshold=c - 0.01) == pytest.approx(c)
+
+
+def test_spacy_nouns_of_real_captions():
+    got = extract_nouns(["a bedroom with a large bed and two lamps",
+                         "there is a couch next to the table",
+                         "a kitchen with a sink and a sink",
+                         "it is nice"])
+    assert got[0] == {"bedroom", "bed", "lamp"}
+    assert got[1] == {"couch", "table"}
+    assert got[2] == {"kitchen", "sink"}  # repeated nouns count once
+    assert got[3] == frozenset()
+
+
+def _episode(name, *caps):
+    return EpisodeSpeech(name, tuple(Caption(i * 10, t, f) for i, (t, f) in enumerate(caps)))
+
+
+def test_area_thresholds_drop_the_right_categories(vec):
+    view = {"bed": 0.2, "chair": 0.04, "towel": 0.02, "wall": 0.5}
+    ep = _episode("e", ("a bed", view))
+    s = score_episodes([ep], vectors=vec)[0]
+    assert s.coverage["cov>1%"] == pytest.approx(1 / 3)  # bed, chair, towel (wall is contextual)
+    assert s.coverage["cov>3%"] == pytest.approx(1 / 2)  # bed, chair
+    assert s.coverage["cov>5%"] == pytest.approx(1.0)  # bed
+    assert s.coverage["cov>10%"] == pytest.approx(1.0)
+
+
+def test_edge_cases(vec):
+    empty_view = {"wall": 0.9}
+    a = _episode("a", ("it is nice", {"bed": 0.5}), ("a bed", empty_view))
+    s = score_episodes([a], vectors=vec)[0]
+    assert s.coverage["cov>1%"] == 0.0  # no nouns, c* = {bed}
+    assert s.skipped["cov>1%"] == 1  # the second caption has no category in view
+    assert s.diversity == pytest.approx(1.0)  # {} vs {bed}
+    assert s.loquacity == 2
+    single = score_episodes([_episode("b", ("a chair", {"chair": 0.3}))], vectors=vec)[0]
+    assert single.diversity is None and single.coverage["cov>1%"] == pytest.approx(1.0)
+    silent = score_episodes([EpisodeSpeech("c", ())], vectors=vec)[0]
+    assert silent.coverage["cov>1%"] is None and silent.diversity is None and silent.loquacity == 0
+    assert diversity(set(), set(), vec) == 0.0
+    summary = summarise([s, single, silent])
+    assert summary["loquacity"].mean == pytest.approx(1.0) and summary["loquacity"].n == 3
+    assert summary["div"].n == 1 and summary["div"].ci95 is None
+    assert summary["cov>1%"].n == 2
+
+
+def test_confidence_interval_is_student_t(vec):
+    from scipy.stats import t
+
+    eps = [EpisodeSpeech(f"e{i}", tuple(Caption(k, "a bed", {"bed": 0.5}) for k in range(n)))
+           for i, n in enumerate([1, 2, 4, 5])]
+    loq = summarise(score_episodes(eps, vectors=vec))["loquacity"]
+    xs = np.array([1, 2, 4, 5.0])
+    assert loq.mean == pytest.approx(3.0)
+    assert loq.ci95 == pytest.approx(t.ppf(0.975, 3) * xs.std(ddof=1) / 2)
+
+
+WORDS = ["bed", "chair", "sofa", "couch", "table", "lamp", "towel", "sink", "plant", "zzqxvv",
+         "picture", "cabinet", "galaxy", "dog", "window", "chest_of_drawers", "tv_monitor"]
+word_sets = st.sets(st.sampled_from(WORDS), max_size=6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(word_sets, word_sets)
+def test_coverage_and_diversity_in_unit_interval_and_symmetric(a, b):
+    vec = WordVectors.glove()
+    cov = coverage(a, b, vec)
+    assert cov is None if not b else 0.0 <= cov <= 1.0 + 1e-9
+    d1, d2 = diversity(a, b, vec), diversity(b, a, vec)
+    assert 0.0 <= d1 <= 1.0 and d1 == pytest.approx(d2, abs=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.sampled_from(WORDS), max_size=6), st.lists(st.sampled_from(WORDS), max_size=6),
+       st.randoms(use_true_random=False))
+def test_shuffling_inputs_changes_nothing(a, b, rnd):
+    vec = WordVectors.glove()
+    a2, b2 = a[:], b[:]
+    rnd.shuffle(a2)
+    rnd.shuffle(b2)
+    assert intersection_score(a, b, vec) == pytest.approx(intersection_score(a2, b2, vec), abs=1e-9)
+
+
+def _records(**cap):
+    c = {"step": 1, "text": "a bed", "category_fractions": {"bed": 0.4}, **cap}
+    return {"format": "ex2-speech-records", "version": 1,
+            "episodes": [{"episode": "test/07#0", "captions": [c]}]}
+
+
+@pytest.mark.parametrize(("cap", "match"), [
+    ({"step": -1}, r"episode 'test/07#0', captions\[0\]: field 'step'"),
+    ({"text": 3}, "field 'text' must be a string"),
+    ({"category_fractions": {"sofaa": 0.1}}, "unknown category 'sofaa'"),
+    ({"category_fractions": {"bed": 1.5}}, r"\['bed'\] is 1.5"),
+    ({"category_fractions": [0.1] * 5}, "must have 42 entries"),
+])
+def test_malformed_records_name_episode_field_and_problem(cap, match):
+    with pytest.raises(RecordError, match=match):
+        parse_speech_records(_records(**cap), "r.json")
+
+
+def test_records_version_and_roundtrip():
+    bad = _records()
+    bad["version"] = 2
+    with pytest.raises(RecordError, match="'version' is 2"):
+        parse_speech_records(bad, "r.json")
+    eps = parse_speech_records(_records(category_fractions=[0.0] * 11 + [0.3] + [0.0] * 30))
+    assert eps[0].captions[0].category_fractions["bed"] == 0.3
+    again = parse_speech_records(json.loads(json.dumps(dump_speech_records(eps))))
+    assert again == eps
+
+
+def test_cli_prints_the_table_row_and_writes_scores(tmp_path, capsys):
+    from ex2_gym.metrics.cli import main
+
+    rec = tmp_path / "speech.json"
+    rec.write_text(json.dumps({"format": "ex2-speech-records", "version": 1, "episodes": [
+        {"episode": "a", "captions": [{"step": 3, "text": "a bed and a chair", "category_fractions": {"bed": 0.3, "chair": 0.05}},
+                                      {"step": 9, "text": "a sofa", "category_fractions": {"sofa": 0.2}}]}]}))
+    out = tmp_path / "scores.json"
+    assert main([str(rec), "-o", str(out), "--name", "object"]) == 0
+    text = capsys.readouterr().out
+    assert "| speaker | Cov>1% | Cov>3% | Cov>5% | Cov>10% | Div | Loq |" in text
+    assert "| object | 100.0 | 100.0 | 100.0 | 100.0 |" in text
+    doc = json.loads(out.read_text())
+    assert doc["format"] == "ex2-caption-scores" and doc["version"] == 1
+    assert doc["summary"]["loquacity"]["mean"] == 2.0
+    assert math.isclose(doc["episodes"][0]["diversity"], 1.0, rel_tol=1e-9) or doc["episodes"][0]["diversity"] < 1.0
+
+
+def test_cli_rejects_a_bad_file_with_exit_2(tmp_path):
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    res = subprocess.run([sys.executable, "-m", "ex2_gym.metrics.cli", str(bad)], capture_output=True, text=True)
+    assert res.returncode == 2 and "bad.json: not valid JSON" in res.stderr
+
+
+def test_all_object_categories_option(vec):
+    view = {"bed": 0.3, "counter": 0.3}
+    ep = _episode("e", ("a bed", view))
+    assert score_episodes([ep], vectors=vec)[0].coverage["cov>1%"] == pytest.approx(1.0)
+    wide = score_episodes([ep], CaptionScoring.all_objects(), vectors=vec)[0]
+    assert wide.coverage["cov>1%"] < 1.0
