@@ -65,6 +65,14 @@ class Body:
         rc = self._cell(x, y)
         return rc is not None and bool(self._ok[rc])
 
+    def _segment_clear(self, x: float, y: float, dx: float, dy: float, n: int) -> bool:
+        k = np.arange(1, n + 1)
+        c = np.floor((x + k * dx - self._ox) * self._inv_cell).astype(np.intp)
+        r = np.floor((y + k * dy - self._oy) * self._inv_cell).astype(np.intp)
+        if c.min() < 0 or r.min() < 0 or c.max() >= self._cols or r.max() >= self._rows:
+            return False
+        return bool(self._ok[r, c].all())
+
     def step(self, x: float, y: float, yaw: float, action: int) -> tuple[float, float, float, bool]:
         """Apply an action; return the new pose and whether the body collided."""
         if action == Action.TURN_LEFT:
@@ -74,6 +82,8 @@ class Body:
         dist = self.config.forward_step
         n_sub = max(1, int(math.ceil(dist / (0.5 * self.navmap.cell))))
         dx, dy = math.cos(yaw) * dist / n_sub, math.sin(yaw) * dist / n_sub
+        if self._segment_clear(x, y, dx, dy, n_sub):  # the common case: nothing in the way
+            return x + n_sub * dx, y + n_sub * dy, yaw, False
         collided = False
         for _ in range(n_sub):
             if self.can_stand(x + dx, y + dy):

@@ -100,7 +100,8 @@ class Renderer:
         ])
         #: Per-face shading table (one sentinel row at index F for rays that miss): material
         #: columns 0-10, normal 11-13, Lambert term front 14 / back 15, tri-planar axes 16-17.
-        self._face_table = np.vstack([table, np.zeros((1, table.shape[1]))]).astype(np.float32)
+        self._face_table = np.ascontiguousarray(
+            np.vstack([table, np.zeros((1, table.shape[1]))]).T, dtype=np.float32)  # (18, F + 1)
         self._n_faces = n_faces
         self._noise = _noise_texture().ravel()
         w, h = camera.width, camera.height
@@ -130,12 +131,13 @@ class Renderer:
         """Render RGB, normalised planar depth, instance and category masks from a pose."""
         hit = self.cast(x, y, z, yaw)
         t = hit["t_hit"]
-        prim = np.minimum(hit["primitive_ids"], self._n_faces).astype(np.int64)
+        prim = np.minimum(hit["primitive_ids"], self._n_faces).astype(np.intp)
         rays = self._rays
         w, h = self.camera.width, self.camera.height
-        inst = self._face_instance[prim]
-        category = self._instance_category[inst]
-        depth = np.minimum(t, MAX_DEPTH) * (1.0 / MAX_DEPTH)
+        inst = self._face_instance.take(prim)
+        category = self._instance_category.take(inst)
+        depth = np.minimum(t, MAX_DEPTH)
+        depth *= 1.0 / MAX_DEPTH
         rgb = self._shade(rays, t, prim)
         return Frame(
             rgb=rgb.reshape(h, w, 3),
@@ -145,30 +147,61 @@ class Renderer:
         )
 
     def _shade(self, rays: np.ndarray, t: np.ndarray, prim: np.ndarray) -> np.ndarray:
-        tab = np.take(self._face_table, prim, axis=0)
+        tab = np.take(self._face_table, prim, axis=1)  # (18, N), contiguous rows
         tf = np.where(np.isfinite(t), t, np.float32(0.0))
         d0, d1, d2 = rays[:, 3], rays[:, 4], rays[:, 5]
-        px = rays[:, 0] + tf * d0
-        py = rays[:, 1] + tf * d1
-        pz = rays[:, 2] + tf * d2
-        u = px + tab[:, 16] * (py - px)  # tri-planar texture coordinates
-        v = pz + tab[:, 17] * (py - pz)
+        px = d0 * tf
+        px += rays[:, 0]
+        py = d1 * tf
+        py += rays[:, 1]
+        pz = d2 * tf
+        pz += rays[:, 2]
+        # tri-planar texture coordinates: u = y on x-facing faces, v = y on z-facing faces
+        u = py - px
+        u *= tab[16]
+        u += px
+        v = py - pz
+        v *= tab[17]
+        v += pz
         size = _NOISE_SIZE - 1
-        iu = (u * tab[:, 3]).astype(np.int32) & size
-        iv = (v * tab[:, 4]).astype(np.int32) & size
-        noise = self._noise.take(iv * _NOISE_SIZE + iu)
-        g = u * tab[:, 5] + tab[:, 6] * noise
+        iv = (v * tab[4]).astype(np.int32)
+        iv &= size
+        iv *= _NOISE_SIZE
+        iu = (u * tab[3]).astype(np.int32)
+        iu &= size
+        iv += iu
+        noise = self._noise.take(iv)
+        g = u * tab[5]
+        g += tab[6] * noise
         g -= np.floor(g)
-        tex = 1.0 + tab[:, 7] * (np.abs(4.0 * g - 2.0) - 1.0)  # wood grain: a triangle wave
-        tex += tab[:, 8] * (2.0 * noise - 1.0)
-        gu = u * tab[:, 9]
-        gv = v * tab[:, 9]
-        grout = ((gu - np.floor(gu)) < 0.06) | ((gv - np.floor(gv)) < 0.06)
-        tex -= tab[:, 10] * grout
-        ndotv = (tab[:, 11] * d0 + tab[:, 12] * d1 + tab[:, 13] * d2) * self._inv_len
-        lam = np.where(ndotv > 0, tab[:, 15], tab[:, 14])  # the side facing the camera
-        tex *= _K_AMBIENT + _K_DIFFUSE * lam + _K_VIEW * np.abs(ndotv)
-        tex *= 255.0
-        col = tab[:, 0:3] * tex[:, None]
+        g *= 4.0
+        g -= 2.0
+        np.abs(g, out=g)
+        g -= 1.0
+        g *= tab[7]  # wood grain: a triangle wave
+        noise *= 2.0
+        noise -= 1.0
+        noise *= tab[8]
+        g += noise
+        g += 1.0
+        gu = u * tab[9]
+        gu -= np.floor(gu)
+        gv = v * tab[9]
+        gv -= np.floor(gv)
+        grout = np.minimum(gu, gv) < 0.06
+        g -= tab[10] * grout
+        ndotv = tab[11] * d0
+        ndotv += tab[12] * d1
+        ndotv += tab[13] * d2
+        ndotv *= self._inv_len
+        lam = np.where(ndotv > 0, tab[15], tab[14])  # the side facing the camera
+        lam *= _K_DIFFUSE
+        np.abs(ndotv, out=ndotv)
+        ndotv *= _K_VIEW
+        lam += ndotv
+        lam += _K_AMBIENT
+        g *= lam
+        g *= 255.0
+        col = tab[0:3] * g
         np.clip(col, 0.0, 255.0, out=col)
-        return col.astype(np.uint8)
+        return col.T.astype(np.uint8)
