@@ -16,6 +16,7 @@ Burda et al., ICLR 2019).
 - Surprisal r_t = η/2 ‖f(φ(x_t), a_t) − φ(x_{t+1})‖² (Eq. 7).
 - Repeated-action penalty p_t = 0.01 once the same action has been taken 5 times in a row
   (Eq. 9); the reward is r_t − p_t.
+- :class:`CuriosityVecEnv`: all of it as the reward of a stable-baselines3 PPO.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from stable_baselines3.common.running_mean_std import RunningMeanStd
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from torch import nn
 from torch.nn import functional as F
 
@@ -187,7 +190,74 @@ class Curiosity(nn.Module):
                 self.optimizer.zero_grad()
                 loss.backward()
                 self.optimizer.step()
-                stats["forward_loss"] += float(l_fwd)
-                stats["inverse_loss"] += float(l_inv)
+                stats["forward_loss"] += l_fwd.item()
+                stats["inverse_loss"] += l_inv.item()
                 count += 1
         return {k: v / max(count, 1) for k, v in stats.items()}
+
+
+class CuriosityVecEnv(VecEnvWrapper):
+    """A stable-baselines3 ``VecEnvWrapper`` that replaces the reward with curiosity.
+
+    The route SB3's maintainers recommend for intrinsic rewards: the wrapper sees every
+    transition, so it computes the surprisal r_t (Eq. 7) of each step and, every ``n_steps``
+    vector steps (one PPO rollout when ``n_steps`` matches PPO's), trains the forward and
+    inverse models on that rollout's transitions (Eq. 8), ``epochs`` passes.
+
+    Reward normalisation follows Burda et al. (ICLR 2019, Section 2.2): surprisal is divided
+    by a running estimate of the standard deviation of its discounted sum (``gamma``). The
+    repeated-action penalty (Eq. 9) is subtracted after normalisation, so that 0.01 keeps its
+    meaning on the normalised scale. ``infos[i]["surprisal"]`` carries the raw r_t.
+    """
+
+    def __init__(self, venv: VecEnv, curiosity: Curiosity, n_steps: int = 128, epochs: int = 3,
+                 gamma: float = 0.99, use_penalty: bool = True, seed: int = 0) -> None:
+        super().__init__(venv)
+        self.curiosity = curiosity
+        self.n_steps, self.epochs, self.gamma = n_steps, epochs, gamma
+        cfg = curiosity.config
+        self.penalty = RepeatPenalty(venv.num_envs, cfg.penalty, cfg.penalty_after) if use_penalty else None
+        self.return_rms = RunningMeanStd(shape=())
+        self._returns = np.zeros(venv.num_envs)
+        self._buffer: list[tuple[torch.Tensor, np.ndarray, torch.Tensor]] = []
+        self._phi: torch.Tensor | None = None
+        self._actions: np.ndarray | None = None
+        self._gen = torch.Generator().manual_seed(seed)
+        self.last_losses: dict[str, float] = {}
+
+    def reset(self) -> np.ndarray:
+        obs = self.venv.reset()
+        self._phi = self.curiosity.features(obs)
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+        self.venv.step_async(actions)
+
+    def step_wait(self):  # type: ignore[no-untyped-def]
+        obs, _, dones, infos = self.venv.step_wait()
+        assert self._phi is not None and self._actions is not None, "reset() first"
+        next_obs = obs
+        if dones.any():
+            next_obs = obs.copy()
+            for i in np.flatnonzero(dones):
+                next_obs[i] = infos[i]["terminal_observation"]
+        phi_next = self.curiosity.features(next_obs)
+        r = self.curiosity.reward(self._phi, self._actions, phi_next)
+        self._buffer.append((self._phi, self._actions.copy(), phi_next))
+        self._returns = self._returns * self.gamma + r
+        self.return_rms.update(self._returns)
+        self._returns[dones] = 0.0
+        rewards = r / np.sqrt(self.return_rms.var + 1e-8)
+        if self.penalty is not None:
+            rewards = rewards - self.penalty(self._actions, dones)
+        for i, info in enumerate(infos):
+            info["surprisal"] = float(r[i])
+        self._phi = self.curiosity.features(obs) if dones.any() else phi_next
+        if len(self._buffer) >= self.n_steps:
+            phi = torch.cat([b[0] for b in self._buffer])
+            act = torch.as_tensor(np.concatenate([b[1] for b in self._buffer]))
+            nxt = torch.cat([b[2] for b in self._buffer])
+            self._buffer.clear()
+            self.last_losses = self.curiosity.update(phi, act, nxt, self.epochs, generator=self._gen)
+        return obs, rewards.astype(np.float32), dones, infos

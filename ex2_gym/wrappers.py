@@ -3,12 +3,14 @@
 eX² (Section III-A) feeds its policy and curiosity models grayscale RGB plus depth, cropped and
 resized to 84x84, stacked over the last 4 steps. :func:`paper_preprocessing` composes:
 
-1. :class:`GrayDepth84`: RGB to grayscale (ITU-R BT.601 luma) and depth to 0..255, a centre
+1. :class:`GrayDepth84` (:class:`GrayDepth` per frame): RGB to grayscale (ITU-R BT.601 luma) and depth to 0..255, a centre
    crop to a square, a bilinear resize to 84x84, as ``uint8 (2, 84, 84)`` channels-first;
 2. Gymnasium's ``FrameStackObservation`` over 4 steps (at reset, the first observation
    fills the stack, as in Atari-style stacking);
 3. Gymnasium's ``ReshapeObservation`` to ``uint8 (8, 84, 84)``, frames oldest first, each as
    (gray, depth): an image that stable-baselines3's ``CnnPolicy`` reads channels-first.
+
+:class:`FrameStack` gives agents the same arrays from raw observations.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ from gymnasium.wrappers import FrameStackObservation, ReshapeObservation
 
 PAPER_SIZE = 84
 PAPER_STACK = 4
+#: Observation modalities of the paper's Table I: the channels each frame keeps.
+MODALITIES: dict[str, tuple[int, ...]] = {"rgbd": (0, 1), "rgb": (0,), "depth": (1,)}
 _LUMA = np.array([0.299, 0.587, 0.114], dtype=np.float32)
 
 
@@ -34,10 +38,68 @@ def _resize_weights(n_in: int, n_out: int) -> tuple[np.ndarray, np.ndarray, np.n
     return i0, i1, (pos - i0).astype(np.float32)
 
 
-class GrayDepth84(gym.ObservationWrapper[np.ndarray, int, dict[str, np.ndarray]]):
-    """``Dict(rgb, depth)`` -> ``uint8 (2, size, size)``: grayscale and depth, cropped, resized."""
+def _channels(modality: str) -> tuple[int, ...]:
+    if modality not in MODALITIES:
+        raise ValueError(f"modality={modality!r}: expected one of {', '.join(MODALITIES)}")
+    return MODALITIES[modality]
 
-    def __init__(self, env: gym.Env[dict[str, np.ndarray], int], size: int = PAPER_SIZE) -> None:
+
+class GrayDepth:
+    """The per-frame preprocessing: ``rgb (H, W, 3) uint8`` and ``depth (H, W, 1)`` in [0, 1] ->
+    ``uint8 (C, size, size)`` (grayscale, depth · 255; ``modality`` keeps both or one),
+    centre-cropped to a square and resized bilinearly."""
+
+    def __init__(self, height: int, width: int, size: int = PAPER_SIZE, modality: str = "rgbd") -> None:
+        self.channels = _channels(modality)
+        side = min(height, width)
+        self.shape = (height, width)
+        self.size = size
+        self._crop = ((height - side) // 2, (width - side) // 2, side)
+        self._rows = _resize_weights(side, size)
+        self._cols = _resize_weights(side, size)
+
+    def _resize(self, img: np.ndarray) -> np.ndarray:
+        r0, r1, wr = self._rows
+        c0, c1, wc = self._cols
+        rows = img[r0] * (1 - wr)[:, None] + img[r1] * wr[:, None]
+        return rows[:, c0] * (1 - wc) + rows[:, c1] * wc
+
+    def __call__(self, rgb: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        top, left, side = self._crop
+        planes = []
+        if 0 in self.channels:
+            planes.append(self._resize(rgb[top:top + side, left:left + side].astype(np.float32) @ _LUMA))
+        if 1 in self.channels:
+            planes.append(self._resize(depth[top:top + side, left:left + side, 0] * 255.0))
+        return (np.clip(np.stack(planes), 0.0, 255.0) + 0.5).astype(np.uint8)
+
+
+class FrameStack:
+    """The last ``stack`` preprocessed frames as one ``uint8 (2 * stack, size, size)`` array,
+    oldest first; at reset the first frame fills the stack (as ``paper_preprocessing`` does).
+    For agents that receive the environment's raw observations (``ex2-bench``)."""
+
+    def __init__(self, height: int, width: int, size: int = PAPER_SIZE, stack: int = PAPER_STACK,
+                 modality: str = "rgbd") -> None:
+        self.frame = GrayDepth(height, width, size, modality)
+        self.stack = stack
+        self._frames: list[np.ndarray] = []
+
+    def reset(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        first = self.frame(observation["rgb"], observation["depth"])
+        self._frames = [first] * self.stack
+        return np.concatenate(self._frames)
+
+    def step(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        self._frames = self._frames[1:] + [self.frame(observation["rgb"], observation["depth"])]
+        return np.concatenate(self._frames)
+
+
+class GrayDepth84(gym.ObservationWrapper[np.ndarray, int, dict[str, np.ndarray]]):
+    """``Dict(rgb, depth)`` -> ``uint8 (2, size, size)``: :class:`GrayDepth` as a wrapper."""
+
+    def __init__(self, env: gym.Env[dict[str, np.ndarray], int], size: int = PAPER_SIZE,
+                 modality: str = "rgbd") -> None:
         super().__init__(env)
         space = env.observation_space
         if not isinstance(space, spaces.Dict) or "rgb" not in space.spaces or "depth" not in space.spaces:
@@ -46,31 +108,19 @@ class GrayDepth84(gym.ObservationWrapper[np.ndarray, int, dict[str, np.ndarray]]
                 "make the env with sensors=('rgb', 'depth')"
             )
         h, w = space["rgb"].shape[:2]
-        side = min(h, w)
-        self._crop = ((h - side) // 2, (w - side) // 2, side)
-        self._rows = _resize_weights(side, size)
-        self._cols = _resize_weights(side, size)
-        self.observation_space = spaces.Box(0, 255, (2, size, size), np.uint8)
-
-    def _resize(self, img: np.ndarray) -> np.ndarray:
-        r0, r1, wr = self._rows
-        c0, c1, wc = self._cols
-        rows = img[r0] * (1 - wr)[:, None] + img[r1] * wr[:, None]
-        return rows[:, c0] * (1 - wc) + rows[:, c1] * wc
+        self._frame = GrayDepth(h, w, size, modality)
+        self.observation_space = spaces.Box(0, 255, (len(self._frame.channels), size, size), np.uint8)
 
     def observation(self, observation: dict[str, np.ndarray]) -> np.ndarray:
-        top, left, side = self._crop
-        rgb = observation["rgb"][top:top + side, left:left + side].astype(np.float32)
-        gray = rgb @ _LUMA
-        depth = observation["depth"][top:top + side, left:left + side, 0] * 255.0
-        out = np.stack([self._resize(gray), self._resize(depth)])
-        return (np.clip(out, 0.0, 255.0) + 0.5).astype(np.uint8)
+        return self._frame(observation["rgb"], observation["depth"])
 
 
-def paper_preprocessing(env: gym.Env[Any, Any], size: int = PAPER_SIZE, stack: int = PAPER_STACK
-                        ) -> gym.Env[np.ndarray, Any]:
-    """Wrap an ``ExploreExplain-v0`` env with the paper's preprocessing (module docstring)."""
+def paper_preprocessing(env: gym.Env[Any, Any], size: int = PAPER_SIZE, stack: int = PAPER_STACK,
+                        modality: str = "rgbd") -> gym.Env[np.ndarray, Any]:
+    """Wrap an ``ExploreExplain-v0`` env with the paper's preprocessing (module docstring);
+    ``modality`` ``"rgb"`` or ``"depth"`` keeps one channel per frame (Table I's ablations)."""
     if stack < 1:
         raise ValueError(f"stack={stack!r}: expected at least 1 frame")
-    wrapped = FrameStackObservation(GrayDepth84(env, size), stack_size=stack, padding_type="reset")
-    return ReshapeObservation(wrapped, (2 * stack, size, size))
+    c = len(_channels(modality))
+    wrapped = FrameStackObservation(GrayDepth84(env, size, modality), stack_size=stack, padding_type="reset")
+    return ReshapeObservation(wrapped, (c * stack, size, size))

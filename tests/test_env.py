@@ -218,3 +218,29 @@ def test_wrapper_needs_rgb_and_depth():
 
 def test_package_version():
     assert ex2_gym.__version__
+
+
+def test_agent_frame_stack_matches_the_wrappers():
+    from ex2_gym.wrappers import FrameStack
+
+    wrapped = paper_preprocessing(make())
+    raw = make()
+    w_obs, _ = wrapped.reset(seed=9)
+    r_obs, _ = raw.reset(seed=9)
+    stack = FrameStack(128, 128)
+    np.testing.assert_array_equal(stack.reset(r_obs), w_obs)
+    for a in (0, 1, 0, 2, 0):
+        w_obs, *_ = wrapped.step(a)
+        r_obs, *_ = raw.step(a)
+        np.testing.assert_array_equal(stack.step(r_obs), w_obs)
+
+
+@pytest.mark.parametrize(("modality", "channels"), [("rgb", 4), ("depth", 4), ("rgbd", 8)])
+def test_modalities_keep_the_right_channels(modality, channels):
+    full, _ = paper_preprocessing(make()).reset(seed=3)
+    obs, _ = paper_preprocessing(make(), modality=modality).reset(seed=3)
+    assert obs.shape == (channels, 84, 84)
+    keep = {"rgb": [0, 2, 4, 6], "depth": [1, 3, 5, 7], "rgbd": list(range(8))}[modality]
+    np.testing.assert_array_equal(obs, full[keep])
+    with pytest.raises(ValueError, match="modality='ir'"):
+        paper_preprocessing(make(), modality="ir")

@@ -1,0 +1,14 @@
+"""Curiosity without the repeated-action penalty (Table I), on RGB, depth or RGB + depth."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from baselines.policy import CHECKPOINTS, PolicyAgent
+
+
+def make_agent(modality: str = "rgbd", checkpoint: str | Path | None = None,
+               deterministic: bool = False) -> PolicyAgent:
+    """The curiosity agent; by default the shipped checkpoint of ``modality``."""
+    path = Path(checkpoint) if checkpoint else CHECKPOINTS / f"curiosity-{modality}.zip"
+    return PolicyAgent(path, modality=modality, deterministic=deterministic)

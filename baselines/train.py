@@ -1,0 +1,302 @@
+"""``ex2-train``: train a curiosity baseline with PPO on the train houses.
+
+Reads top to bottom: arguments, seeding, environments, curiosity, PPO, the loop (inside SB3's
+``learn``, observed by :class:`TrainingMonitor`), export. PPO as in the paper (Section IV-A):
+Adam, learning rate 1e-4, rollouts of 128 steps, 3 epochs per rollout, parallel environments.
+
+A run folder holds ``checkpoint/`` (the full PPO model with its optimiser, the curiosity
+models and the reward normaliser: what resuming needs), ``progress.csv``, ``curve.png`` and
+``run.json``. Running the same command again resumes from the last checkpoint. ``--export``
+writes the policy alone (the shipped checkpoint) and its metadata.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import shlex
+import sys
+import time
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.policy import CHECKPOINT_FORMAT, CHECKPOINT_VERSION
+
+
+@dataclass
+class Args:
+    agent: str = "ex2"
+    """``ex2`` (curiosity + repeated-action penalty) or ``curiosity`` (no penalty)"""
+    modality: str = "rgbd"
+    """observation modality: ``rgbd``, ``rgb`` or ``depth`` (``ex2`` is always ``rgbd``)"""
+    steps: int = 200_000
+    """total environment steps over all parallel envs"""
+    seed: int = 0
+    """seeds PPO, the environments and the curiosity models"""
+    n_envs: int = 4
+    """parallel environments (each draws train houses)"""
+    resolution: int = 84
+    """rendered image size; the agents see 84x84 after preprocessing anyway"""
+    learning_rate: float = 1e-4
+    n_steps: int = 128
+    """rollout length per env (the dynamics models train once per rollout too)"""
+    n_epochs: int = 3
+    batch_size: int = 128
+    gamma: float = 0.99
+    ent_coef: float = 0.01
+    checkpoint_every: int = 20_000
+    """steps between checkpoints (rounded up to whole rollouts)"""
+    out: str = ""
+    """run folder (default ``runs/<agent>-<modality>-s<seed>``)"""
+    export: str = ""
+    """write the trained policy and its metadata here (``.zip``), e.g. baselines/checkpoints/ex2.zip"""
+    subproc: bool = False
+    """run the envs in subprocesses (SubprocVecEnv) instead of in this process"""
+
+
+def parse_args(argv: list[str] | None = None) -> Args:
+    parser = argparse.ArgumentParser(prog="ex2-train", description=__doc__.split("\n\n")[0])
+    for f in fields(Args):
+        default = f.default
+        flag = "--" + f.name.replace("_", "-")
+        if isinstance(default, bool):
+            parser.add_argument(flag, action="store_true")
+        else:
+            parser.add_argument(flag, type=type(default), default=default)
+    ns = parser.parse_args(argv)
+    args = Args(**vars(ns))
+    if args.agent not in ("ex2", "curiosity"):
+        parser.error(f"--agent {args.agent!r}: expected ex2 or curiosity")
+    if args.modality not in ("rgbd", "rgb", "depth"):
+        parser.error(f"--modality {args.modality!r}: expected rgbd, rgb or depth")
+    if args.agent == "ex2" and args.modality != "rgbd":
+        parser.error("--agent ex2 uses --modality rgbd (the paper's full agent)")
+    for name in ("steps", "n_envs", "n_steps", "n_epochs", "batch_size", "checkpoint_every", "resolution"):
+        if getattr(args, name) <= 0:
+            parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: expected a positive integer")
+    if not args.out:
+        args.out = f"runs/{args.agent}-{args.modality}-s{args.seed}"
+    return args
+
+
+def make_env_fn(args: Args, rank: int):  # type: ignore[no-untyped-def]
+    def _make():  # type: ignore[no-untyped-def]
+        import gymnasium as gym
+
+        import ex2_gym  # noqa: F401
+        from ex2_gym.wrappers import paper_preprocessing
+
+        env = gym.make("ExploreExplain-v0", scene="train", width=args.resolution, height=args.resolution)
+        env = paper_preprocessing(env, modality=args.modality)
+        env.reset(seed=args.seed * 1000 + rank)
+        return env
+
+    return _make
+
+
+def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int):  # type: ignore[no-untyped-def]
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm import tqdm
+
+    class _Monitor(BaseCallback):
+        """Progress bar (steps/s, surprisal), CSV log, periodic checkpoints, curve PNG."""
+
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=total, initial=start_step, unit="step", dynamic_ncols=True,
+                            desc=f"{args.agent}-{args.modality}")
+            self.t0 = time.perf_counter()
+            self.steps0 = self.num_timesteps
+            self.surprisal: list[float] = []
+            self.rewards: list[float] = []
+            self.areas: list[float] = []
+            self.last_ckpt = self.num_timesteps
+            self.csv_path = run / "progress.csv"
+            new = not self.csv_path.exists()
+            self.csv = self.csv_path.open("a", newline="")
+            self.writer = csv.writer(self.csv)
+            if new:
+                self.writer.writerow(["steps", "wall_s", "steps_per_s", "surprisal_mean", "reward_mean",
+                                      "forward_loss", "inverse_loss", "episodes", "area_seen_mean"])
+            self.wall_before = _read_json(run / "run.json").get("wall_s", 0.0)
+
+        def _on_step(self) -> bool:
+            infos = self.locals["infos"]
+            self.surprisal.extend(i["surprisal"] for i in infos)
+            self.rewards.extend(float(r) for r in self.locals["rewards"])
+            for done, info in zip(self.locals["dones"], infos):
+                if done:
+                    self.areas.append(float(info.get("area_seen", np.nan)))
+            self.bar.update(self.training_env.num_envs)
+            return True
+
+        def _on_rollout_end(self) -> None:
+            elapsed = time.perf_counter() - self.t0
+            sps = (self.num_timesteps - self.steps0) / max(elapsed, 1e-9)
+            losses = self.training_env.last_losses or {}
+            s_mean = float(np.mean(self.surprisal)) if self.surprisal else float("nan")
+            self.writer.writerow([self.num_timesteps, round(self.wall_before + elapsed, 1), round(sps, 1),
+                                  s_mean, float(np.mean(self.rewards)) if self.rewards else float("nan"),
+                                  losses.get("forward_loss", float("nan")),
+                                  losses.get("inverse_loss", float("nan")),
+                                  len(self.areas), float(np.mean(self.areas)) if self.areas else float("nan")])
+            self.csv.flush()
+            self.bar.set_postfix(steps_s=f"{sps:.0f}", surprisal=f"{s_mean:.3f}")
+            self.surprisal, self.rewards, self.areas = [], [], []
+            if self.num_timesteps - self.last_ckpt >= args.checkpoint_every:
+                self.save()
+
+        def save(self) -> None:
+            elapsed = time.perf_counter() - self.t0
+            save_checkpoint(run, self.model, curiosity, self.training_env, self.wall_before + elapsed)
+            self.last_ckpt = self.num_timesteps
+            plot_curve(run)
+
+        def _on_training_end(self) -> None:
+            self.save()
+            self.bar.close()
+            self.csv.close()
+
+    return _Monitor()
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def save_checkpoint(run: Path, model, curiosity, venv, wall_s: float) -> None:  # type: ignore[no-untyped-def]
+    """Write the checkpoint atomically: a fresh folder renamed over the old one."""
+    import shutil
+
+    import torch
+
+    tmp = run / "checkpoint.tmp"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    model.save(tmp / "model.zip")
+    torch.save({"curiosity": curiosity.state_dict(), "optimizer": curiosity.optimizer.state_dict(),
+                "return_rms": (venv.return_rms.mean, venv.return_rms.var, venv.return_rms.count)},
+               tmp / "curiosity.pt")
+    old = run / "checkpoint"
+    if old.exists():
+        shutil.rmtree(run / "checkpoint.old", ignore_errors=True)
+        old.rename(run / "checkpoint.old")
+    tmp.rename(old)
+    shutil.rmtree(run / "checkpoint.old", ignore_errors=True)
+    meta = _read_json(run / "run.json")
+    meta.update({"steps": int(model.num_timesteps), "wall_s": round(wall_s, 1)})
+    (run / "run.json").write_text(json.dumps(meta, indent=1) + "\n")
+
+
+def plot_curve(run: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader((run / "progress.csv").open()))
+    if not rows:
+        return
+    steps = [int(r["steps"]) for r in rows]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    axes[0].plot(steps, [float(r["surprisal_mean"]) for r in rows])
+    axes[0].set_title("mean surprisal per step (raw, Eq. 7)")
+    area = [(s, float(r["area_seen_mean"])) for s, r in zip(steps, rows) if r["area_seen_mean"] != "nan"]
+    if area:
+        axes[1].plot(*zip(*area), "o-")
+    axes[1].set_title("area seen per finished episode (m²)")
+    for ax in axes:
+        ax.set_xlabel("environment steps")
+    fig.tight_layout()
+    fig.savefig(run / "curve.png")
+    plt.close(fig)
+
+
+def export_policy(model, args: Args, run: Path, path: Path) -> None:  # type: ignore[no-untyped-def]
+    """Write the shipped checkpoint: the policy weights and their metadata."""
+    from ex2_gym.curiosity import CuriosityConfig
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    model.policy.save(str(path))
+    meta = _read_json(run / "run.json")
+    doc = {
+        "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
+        "agent": args.agent, "modality": args.modality,
+        "penalty": args.agent == "ex2", "curiosity": asdict(CuriosityConfig()),
+        "steps": meta.get("steps"), "seed": args.seed, "wall_s": meta.get("wall_s"),
+        "command": meta.get("command"), "ppo": {k: getattr(args, k) for k in (
+            "learning_rate", "n_steps", "n_epochs", "batch_size", "gamma", "ent_coef", "n_envs", "resolution")},
+    }
+    path.with_suffix(".json").write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def train(args: Args) -> Path:
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from ex2_gym.curiosity import Curiosity, CuriosityConfig, CuriosityVecEnv
+    from ex2_gym.wrappers import MODALITIES, PAPER_STACK
+
+    run = Path(args.out)
+    run.mkdir(parents=True, exist_ok=True)
+    previous = _read_json(run / "run.json")
+    if previous and previous.get("args", {}) | {"steps": 0, "export": ""} != asdict(args) | {"steps": 0, "export": ""}:
+        raise SystemExit(f"ex2-train: error: {run} holds a run with other arguments "
+                         f"({previous.get('args')}); use another --out")
+    if not previous:
+        (run / "run.json").write_text(json.dumps({"args": asdict(args), "command": " ".join(
+            ["ex2-train"] + [shlex.quote(a) for a in sys.argv[1:]])}, indent=1) + "\n")
+
+    set_random_seed(args.seed)
+    fns = [make_env_fn(args, i) for i in range(args.n_envs)]
+    base = SubprocVecEnv(fns) if args.subproc else DummyVecEnv(fns)
+    base.seed(args.seed)
+    curiosity = Curiosity(CuriosityConfig(), in_channels=len(MODALITIES[args.modality]) * PAPER_STACK)
+    venv = CuriosityVecEnv(base, curiosity, n_steps=args.n_steps, epochs=args.n_epochs, gamma=args.gamma,
+                           use_penalty=args.agent == "ex2", seed=args.seed)
+    ckpt = run / "checkpoint"
+    tb = None
+    try:
+        import tensorboard  # noqa: F401
+
+        tb = str(run / "tb")
+    except ImportError:
+        pass
+    if (ckpt / "model.zip").exists():
+        state = torch.load(ckpt / "curiosity.pt", weights_only=False)
+        curiosity.load_state_dict(state["curiosity"])
+        curiosity.optimizer.load_state_dict(state["optimizer"])
+        venv.return_rms.mean, venv.return_rms.var, venv.return_rms.count = state["return_rms"]
+        model = PPO.load(ckpt / "model.zip", env=venv, device="cpu", tensorboard_log=tb)
+        print(f"resuming {run} at step {model.num_timesteps}", file=sys.stderr)
+    else:
+        model = PPO("CnnPolicy", venv, learning_rate=args.learning_rate, n_steps=args.n_steps,
+                    n_epochs=args.n_epochs, batch_size=args.batch_size, gamma=args.gamma,
+                    ent_coef=args.ent_coef, seed=args.seed, device="cpu", verbose=0, tensorboard_log=tb,
+                    policy_kwargs={"normalize_images": True})
+    remaining = args.steps - model.num_timesteps
+    if remaining > 0:
+        monitor = _monitor(args, run, curiosity, model.num_timesteps, args.steps)
+        model.learn(remaining, callback=monitor, reset_num_timesteps=False)
+    venv.close()
+    if args.export:
+        export_policy(model, args, run, Path(args.export))
+    return run
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    os.environ.setdefault("OMP_NUM_THREADS", str(os.cpu_count() or 1))
+    run = train(args)
+    print(f"run folder: {run}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

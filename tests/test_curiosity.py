@@ -1,0 +1,113 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from ex2_gym.curiosity import (
+    Curiosity, CuriosityConfig, ForwardModel, RandomFeatures, RepeatPenalty, dynamics_loss,
+    forward_loss, inverse_loss, surprisal,
+)
+
+
+def test_forward_loss_and_surprisal_by_hand():
+    pred = torch.tensor([[1.0, 2.0], [0.0, 0.0]])
+    true = torch.tensor([[0.0, 0.0], [3.0, 4.0]])
+    # ½‖·‖²: ½(1 + 4) = 2.5 and ½(9 + 16) = 12.5
+    np.testing.assert_allclose(surprisal(pred, true, eta=1.0).numpy(), [2.5, 12.5])
+    np.testing.assert_allclose(surprisal(pred, true, eta=0.2).numpy(), [0.5, 2.5], rtol=1e-6)
+    assert float(forward_loss(pred, true)) == pytest.approx(7.5)
+
+
+def test_inverse_loss_is_cross_entropy_by_hand():
+    logits = torch.tensor([[0.0, math.log(3.0), 0.0]])  # softmax = (1/5, 3/5, 1/5)
+    assert float(inverse_loss(logits, torch.tensor([1]))) == pytest.approx(-math.log(0.6))
+    assert float(inverse_loss(logits, torch.tensor([0]))) == pytest.approx(-math.log(0.2))
+
+
+def test_joint_dynamics_objective_weights():
+    assert float(dynamics_loss(torch.tensor(2.0), torch.tensor(10.0), beta=0.2)) == pytest.approx(0.4 + 8.0)
+    cfg = CuriosityConfig()
+    assert (cfg.lam, cfg.beta, cfg.penalty, cfg.penalty_after) == (0.1, 0.2, 0.01, 5)
+
+
+def test_penalty_starts_at_the_fifth_repeat_and_resets():
+    p = RepeatPenalty(n_envs=2, penalty=0.01, after=5)
+    got = [p(np.array([0, t % 2])).tolist() for t in range(7)]
+    assert [g[0] for g in got] == [0, 0, 0, 0, 0.01, 0.01, 0.01]
+    assert all(g[1] == 0 for g in got)
+    assert p(np.array([1, 0]))[0] == 0  # a different action breaks the run
+    for _ in range(4):
+        p(np.array([1, 0]))
+    assert p(np.array([1, 0]), dones=np.array([True, False]))[0] == 0.01
+    assert p(np.array([1, 0]))[0] == 0  # a new episode starts a new run
+
+
+def test_random_features_are_fixed_seeded_and_512d():
+    a, b = RandomFeatures(seed=3), RandomFeatures(seed=3)
+    obs = torch.randint(0, 256, (4, 8, 84, 84), dtype=torch.uint8)
+    fa, fb = a(obs), b(obs)
+    assert fa.shape == (4, 512)
+    torch.testing.assert_close(fa, fb)
+    assert not torch.allclose(RandomFeatures(seed=4)(obs), fa)
+    assert all(not p.requires_grad for p in a.parameters())
+    a.train()
+    assert not a.training
+
+
+def test_update_reduces_the_forward_error_and_leaves_phi_alone():
+    torch.manual_seed(0)
+    cur = Curiosity(CuriosityConfig(learning_rate=1e-3))
+    obs = torch.randint(0, 256, (64, 8, 84, 84), dtype=torch.uint8)
+    phi = cur.features(obs)
+    act = torch.randint(0, 3, (64,))
+    nxt = cur.features(torch.roll(obs, 1, dims=0))
+    before = cur.reward(phi, act, nxt).mean()
+    w = [p.clone() for p in cur.phi.parameters()]
+    for _ in range(20):
+        cur.update(phi, act, nxt, epochs=1, batch_size=64)
+    assert cur.reward(phi, act, nxt).mean() < 0.5 * before
+    assert all(torch.equal(a, b) for a, b in zip(w, cur.phi.parameters()))
+
+
+def test_forward_model_uses_the_action():
+    f = ForwardModel()
+    phi = torch.zeros(2, 512)
+    out = f(phi, torch.tensor([0, 2]))
+    assert not torch.allclose(out[0], out[1])
+
+
+def _curious_venv(use_penalty: bool):
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    import ex2_gym  # noqa: F401
+    from ex2_gym.curiosity import CuriosityVecEnv
+    from ex2_gym.wrappers import paper_preprocessing
+
+    def make():
+        return paper_preprocessing(gym.make("ExploreExplain-v0", scene="test/03", width=84, height=84,
+                                            max_episode_steps=20))
+
+    torch.manual_seed(0)
+    venv = CuriosityVecEnv(DummyVecEnv([make, make]), Curiosity(), n_steps=8, epochs=1,
+                           use_penalty=use_penalty)
+    venv.seed(0)
+    venv.reset()
+    return venv
+
+
+def test_vec_env_wrapper_rewards_trains_and_penalises():
+    with_p, without = _curious_venv(True), _curious_venv(False)
+    for t in range(24):
+        a = np.array([1, 1])  # always turning left: penalised from the 5th step of each episode
+        _, r1, d1, i1 = with_p.step(a)
+        _, r0, d0, i0 = without.step(a)
+        assert d1.any() == (t == 19) and np.array_equal(d0, d1)
+        assert all(x["surprisal"] >= 0 for x in i1)
+        step_in_episode = t if t < 20 else t - 20
+        expected = 0.01 if step_in_episode >= 4 else 0.0
+        np.testing.assert_allclose(r0 - r1, expected, atol=1e-6)
+    assert with_p.last_losses["forward_loss"] > 0 and with_p.last_losses["inverse_loss"] > 0
