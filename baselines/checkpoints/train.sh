@@ -3,7 +3,7 @@
 # interrupted: run this script again. Wall times are recorded in each checkpoint's .json.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-STEPS=${STEPS:-150000}
+STEPS=${STEPS:-100000}
 ex2-train --agent ex2 --steps "$STEPS" --seed 0 --out runs/ex2 --export baselines/checkpoints/ex2.zip
 for m in rgbd rgb depth; do
   ex2-train --agent curiosity --modality "$m" --steps "$STEPS" --seed 0 --out "runs/curiosity-$m" \

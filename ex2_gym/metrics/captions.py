@@ -27,7 +27,6 @@ Edge cases (each tested):
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Final
@@ -36,6 +35,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ex2_gym.metrics.language import WordVectors, extract_nouns
+from ex2_gym.metrics.stats import Summary, mean_ci95
 from ex2_gym.taxonomy import OBJECT_CATEGORIES, SPEAKER_CATEGORIES
 
 AREA_THRESHOLDS: Final[tuple[float, ...]] = (0.01, 0.03, 0.05, 0.10)
@@ -176,28 +176,6 @@ def score_episodes(episodes: Sequence[EpisodeSpeech], scoring: CaptionScoring = 
             nouns=[sorted(n) for n in nouns],
         ))
     return out
-
-
-@dataclass(frozen=True)
-class Summary:
-    """A mean over episodes with the half-width of its 95% confidence interval (Student t)."""
-
-    mean: float | None
-    ci95: float | None
-    n: int
-
-
-def mean_ci95(values: Iterable[float | None]) -> Summary:
-    """Mean and 95% CI half-width of the defined values (``None`` ones left out)."""
-    xs = np.array([v for v in values if v is not None], dtype=np.float64)
-    if len(xs) == 0:
-        return Summary(None, None, 0)
-    if len(xs) == 1:
-        return Summary(float(xs[0]), None, 1)
-    from scipy.stats import t
-
-    half = float(t.ppf(0.975, len(xs) - 1) * xs.std(ddof=1) / math.sqrt(len(xs)))
-    return Summary(float(xs.mean()), half, len(xs))
 
 
 def summarise(scores: Sequence[EpisodeScores], scoring: CaptionScoring = CaptionScoring()

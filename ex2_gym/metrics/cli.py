@@ -6,8 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from ex2_gym.metrics.captions import CaptionScoring, Summary, coverage_key, score_episodes, summarise
+from ex2_gym.metrics.captions import CaptionScoring, coverage_key, score_episodes, summarise
 from ex2_gym.metrics.records import RecordError, load_speech_records, scores_document, write_json
+from ex2_gym.metrics.stats import Summary
 
 
 def table_row(summary: dict[str, Summary], scoring: CaptionScoring, name: str = "") -> str:

@@ -29,9 +29,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Final
 
-from ex2_gym.metrics.captions import (
-    Caption, CaptionScoring, EpisodeScores, EpisodeSpeech, Summary,
-)
+from ex2_gym.metrics.captions import Caption, CaptionScoring, EpisodeScores, EpisodeSpeech
+from ex2_gym.metrics.stats import Summary
 from ex2_gym.taxonomy import CATEGORY_INDEX, MPCAT40
 
 RECORDS_FORMAT: Final[str] = "ex2-speech-records"

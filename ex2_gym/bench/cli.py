@@ -1,0 +1,130 @@
+"""``ex2-bench``: run an agent on a fixed episode set, record every episode, score the run.
+
+    ex2-bench --agent baselines.ex2 --split mini
+
+Writes into ``--out`` (default ``bench-runs/<name>-<split>``): ``records/`` (one record per
+finished episode, written as it finishes), ``results.json``, ``table.md`` (the paper's Table I
+layout) and ``trajectories.png``. Running the same command again resumes: finished episodes
+are read back, not rerun. ``--leaderboard`` also copies the results into
+``benchmark/results/`` and regenerates ``leaderboard.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def _options(pairs: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--agent-option {pair!r}: expected KEY=VALUE, e.g. modality=rgb")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="ex2-bench", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--agent", required=True, help="agent module (baselines.ex2) or module:factory")
+    parser.add_argument("--agent-option", action="append", default=[], metavar="KEY=VALUE",
+                        help="keyword passed to the agent's factory (repeatable), e.g. modality=rgb")
+    parser.add_argument("--split", default="test", help="episode set: test, val, mini, or a set file")
+    parser.add_argument("--episodes", type=int, default=None, help="run only the first N episodes")
+    parser.add_argument("--workers", type=int, default=1, help="parallel worker processes")
+    parser.add_argument("--out", type=Path, default=None, help="run folder")
+    parser.add_argument("--name", default=None, help="row name in tables (default from the agent)")
+    parser.add_argument("--leaderboard", action="store_true", help="publish to benchmark/results and leaderboard.md")
+    args = parser.parse_args(argv)
+
+    from ex2_gym.agents import AgentLoadError, load_agent
+    from ex2_gym.bench.episodes import EpisodeSetError, load_episode_set
+    from ex2_gym.bench.records import EpisodeRecordError, read_record, record_path
+
+    def fail(msg: str) -> int:
+        parser.exit(2, f"ex2-bench: error: {msg}\n")
+        return 2
+
+    if args.workers < 1:
+        return fail(f"--workers {args.workers}: expected at least 1")
+    if args.episodes is not None and args.episodes < 1:
+        return fail(f"--episodes {args.episodes}: expected at least 1")
+    try:
+        options = _options(args.agent_option)
+        doc, episodes = load_episode_set(args.split)
+        load_agent(args.agent, **options)  # fail early, before any worker starts
+    except (ValueError, EpisodeSetError, AgentLoadError) as exc:
+        return fail(str(exc))
+    except TypeError as exc:
+        return fail(f"--agent {args.agent!r}: bad --agent-option ({exc})")
+    episodes = episodes[: args.episodes] if args.episodes else episodes
+    name = args.name or args.agent.split(":")[0].split(".")[-1] + "".join(
+        f"-{v}" for v in options.values())
+    out = args.out or Path("bench-runs") / f"{name}-{doc['name']}"
+    out.mkdir(parents=True, exist_ok=True)
+    from ex2_gym.bench.run import RunSpec, run_episodes
+
+    spec = RunSpec(args.agent, options, {"name": doc["name"], "checksum": doc["checksum"]}, doc["steps"])
+    run_meta = {"agent": args.agent, "agent_options": options, "episode_set": spec.episode_set,
+                "steps": spec.steps, "resolution": spec.resolution}
+    meta_path = out / "run.json"
+    if meta_path.exists():
+        old = json.loads(meta_path.read_text())
+        if old != run_meta:
+            return fail(f"{out} holds a run of {old['agent']} on {old['episode_set']['name']} with other "
+                        "settings; pass another --out")
+    else:
+        meta_path.write_text(json.dumps(run_meta, indent=1) + "\n")
+
+    done: dict[str, dict[str, Any]] = {}
+    todo = []
+    for ep in episodes:
+        path = record_path(out, ep.id)
+        if path.exists():
+            try:
+                rec = read_record(path)
+            except EpisodeRecordError as exc:
+                return fail(str(exc))
+            if rec["episode_set"] != spec.episode_set or rec["agent"]["spec"] != args.agent:
+                return fail(f"{path}: recorded for another agent or episode set; pass another --out")
+            done[ep.id] = rec
+        else:
+            todo.append(ep)
+    if done:
+        print(f"resuming: {len(done)} of {len(episodes)} episodes already recorded in {out}", file=sys.stderr)
+    if todo:
+        from tqdm import tqdm
+
+        with tqdm(total=len(episodes), initial=len(done), unit="ep", desc=name, dynamic_ncols=True) as bar:
+            for summary in run_episodes(spec, todo, out, args.workers):
+                bar.update(1)
+                bar.set_postfix(surprisal=f"{summary['surprisal']:.2f}", area=f"{summary['area']:.0f}")
+    records = [read_record(record_path(out, ep.id)) for ep in episodes]
+
+    from ex2_gym.bench.report import RESULTS_DIR, score_records, table, trajectory_figure, write_leaderboard
+    from ex2_gym.metrics.records import write_json
+
+    results = score_records(name, records)
+    write_json(results, out / "results.json")
+    md = table([results])
+    (out / "table.md").write_text(md + "\n")
+    trajectory_figure(records, out / "trajectories.png")
+    print(md)
+    print(f"\nwrote {out / 'results.json'}, {out / 'table.md'}, {out / 'trajectories.png'}")
+    if args.leaderboard:
+        RESULTS_DIR.mkdir(parents=True, exist_ok=True)
+        shutil.copy(out / "results.json", RESULTS_DIR / f"{name}-{doc['name']}.json")
+        print(f"updated {write_leaderboard()}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

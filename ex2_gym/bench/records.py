@@ -1,0 +1,66 @@
+"""Episode records: what ``ex2-bench`` writes for each finished episode.
+
+File ``<out>/records/<episode id with / and # replaced>.json`` (``"format":
+"ex2-episode-record"``, ``"version": 1``): ``episode``, ``scene``, ``start`` [x, y, yaw],
+``seed``, ``agent`` (the ``--agent`` spec and options), ``episode_set`` (name and checksum),
+``reference`` (the surprisal model's version), ``steps``, ``actions`` (a string of digits
+0/1/2, one per step), ``poses`` ([x, y, yaw] after each step, mm / mrad precision),
+``collisions`` (count), ``area_seen`` (m² after each 50 steps and at the end),
+``surprisal`` (reference surprisal per step), ``objects_seen`` / ``objects_total``
+(speaker-category instances of the house seen at ≥ 1 % of the image at least once / present).
+Records are written atomically, so a record on disk is complete or absent.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Final
+
+RECORD_FORMAT: Final[str] = "ex2-episode-record"
+RECORD_VERSION: Final[int] = 1
+_REQUIRED: Final[dict[str, type | tuple[type, ...]]] = {
+    "episode": str, "scene": str, "start": list, "seed": int, "agent": dict, "episode_set": dict,
+    "reference": str, "steps": int, "actions": str, "poses": list, "collisions": int,
+    "area_seen": list, "surprisal": list, "objects_seen": int, "objects_total": int,
+}
+
+
+class EpisodeRecordError(ValueError):
+    """A record file that cannot be used: names the file, the field and the fix."""
+
+
+def record_path(out: Path, episode_id: str) -> Path:
+    return out / "records" / (episode_id.replace("/", "-").replace("#", "_") + ".json")
+
+
+def read_record(path: Path) -> dict[str, Any]:
+    try:
+        doc = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise EpisodeRecordError(
+            f"{path}: corrupt episode record ({exc}); delete the file to run that episode again"
+        ) from None
+    if not isinstance(doc, dict) or doc.get("format") != RECORD_FORMAT:
+        raise EpisodeRecordError(f"{path}: field 'format' must be {RECORD_FORMAT!r}; delete the file to rerun it")
+    if doc.get("version") != RECORD_VERSION:
+        raise EpisodeRecordError(f"{path}: field 'version' is {doc.get('version')!r}, this ex2_gym reads "
+                                 f"{RECORD_VERSION}; rerun into a new --out folder")
+    for key, typ in _REQUIRED.items():
+        if not isinstance(doc.get(key), typ):
+            raise EpisodeRecordError(f"{path}: field {key!r} missing or not {getattr(typ, '__name__', typ)}; "
+                                     "delete the file to run that episode again")
+    if len(doc["actions"]) != doc["steps"] or len(doc["surprisal"]) != doc["steps"] or \
+            len(doc["poses"]) != doc["steps"] or set(doc["actions"]) - set("012"):
+        raise EpisodeRecordError(f"{path}: 'actions', 'poses' and 'surprisal' must each hold 'steps' "
+                                 f"({doc['steps']}) entries; delete the file to run that episode again")
+    return doc
+
+
+def write_record(path: Path, doc: dict[str, Any]) -> None:
+    import os
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    tmp.write_text(json.dumps(doc, separators=(",", ":")) + "\n")
+    os.replace(tmp, path)

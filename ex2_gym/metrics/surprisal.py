@@ -1,0 +1,155 @@
+"""The reference surprisal scorer: one frozen, versioned model that scores every agent alike.
+
+The paper (Table I) reports surprisal for every agent, the random one included, so the
+yardstick cannot be the agent's own curiosity module. The reference model is a
+:class:`~ex2_gym.curiosity.RandomFeatures` φ (seed :data:`FEATURES_SEED`) and a
+:class:`~ex2_gym.curiosity.ForwardModel` trained once on random-agent transitions from the
+train houses (recipe: :func:`train_reference`, command ``python -m ex2_gym.metrics.surprisal``).
+Its weights ship in ``ex2_gym/metrics/reference/`` and are verified against
+:data:`REFERENCE_SHA256` before use; :data:`REFERENCE_VERSION` is written into every result.
+
+Per step, surprisal is Eq. 7 with η = 1 on the preprocessed RGB-D stack (``uint8 (8, 84, 84)``).
+The navigation score of an episode is the paper's: the sum of surprisal over each window of
+:data:`WINDOW` consecutive steps, averaged over the episode's windows (non-overlapping; a last
+partial window is left out).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+
+REFERENCE_VERSION: Final[str] = "surprisal-ref-v1"
+REFERENCE_PATH: Final[Path] = Path(__file__).parent / "reference" / "surprisal-ref-v1.pt"
+REFERENCE_SHA256: Final[str] = "6904716e8683283aa36afdddea6643736bb56fd737a6f22c582240da2e6321f8"
+FEATURES_SEED: Final[int] = 1234
+WINDOW: Final[int] = 20
+
+
+class ReferenceModelError(RuntimeError):
+    """The reference weights are missing or do not match their checksum."""
+
+
+def sha256_of(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+class ReferenceSurprisal:
+    """Scores transitions with the frozen reference model (module docstring)."""
+
+    version = REFERENCE_VERSION
+
+    def __init__(self, path: Path = REFERENCE_PATH, sha256: str = REFERENCE_SHA256) -> None:
+        import torch
+
+        from ex2_gym.curiosity import ForwardModel, RandomFeatures
+
+        if not path.is_file():
+            raise ReferenceModelError(f"reference surprisal weights {path} not found; reinstall ex2-gym")
+        digest = sha256_of(path)
+        if digest != sha256:
+            raise ReferenceModelError(
+                f"{path}: SHA-256 {digest[:16]}... does not match {REFERENCE_VERSION}'s {sha256[:16]}...; "
+                "the weights were changed: reinstall ex2-gym (scores would not be comparable)"
+            )
+        self.phi = RandomFeatures(8, seed=FEATURES_SEED)
+        self.forward_model = ForwardModel()
+        self.forward_model.load_state_dict(torch.load(path, weights_only=True))
+        self.forward_model.eval()
+        self._torch = torch
+
+    def features(self, frames: np.ndarray) -> object:
+        with self._torch.no_grad():
+            return self.phi(self._torch.as_tensor(frames))
+
+    def score(self, frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """Surprisal of each transition: ``frames (T + 1, 8, 84, 84) uint8``, ``actions (T,)``."""
+        from ex2_gym.curiosity import surprisal
+
+        torch = self._torch
+        if len(frames) != len(actions) + 1:
+            raise ValueError(f"need T + 1 frames for T actions, got {len(frames)} and {len(actions)}")
+        out = []
+        with torch.no_grad():
+            for s in range(0, len(actions), 256):
+                phi = self.phi(torch.as_tensor(frames[s:s + 257]))
+                pred = self.forward_model(phi[:-1], torch.as_tensor(actions[s:s + 256]))
+                out.append(surprisal(pred, phi[1:], 1.0).numpy())
+        return np.concatenate(out) if out else np.zeros(0, dtype=np.float32)
+
+
+def navigation_score(per_step: np.ndarray, window: int = WINDOW) -> float:
+    """Mean over non-overlapping windows of ``window`` steps of the summed surprisal."""
+    n = len(per_step) // window
+    if n == 0:
+        return float("nan")
+    return float(np.asarray(per_step[: n * window], dtype=np.float64).reshape(n, window).sum(1).mean())
+
+
+def train_reference(episodes: int = 61, steps: int = 400, epochs: int = 20, seed: int = 0,
+                    out: Path = REFERENCE_PATH) -> str:
+    """The recipe: one random-agent episode of ``steps`` in each train house (61), the
+    transitions' features from φ (seed :data:`FEATURES_SEED`), the forward model trained with
+    Adam (lr 1e-3, batch 256) for ``epochs`` passes. Writes the weights; returns their SHA-256."""
+    import gymnasium as gym
+    import torch
+
+    import ex2_gym  # noqa: F401
+    from ex2_gym.curiosity import ForwardModel, RandomFeatures, forward_loss
+    from ex2_gym.scenes import house_names
+    from ex2_gym.wrappers import FrameStack
+
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    phi_net = RandomFeatures(8, seed=FEATURES_SEED)
+    env = gym.make("ExploreExplain-v0", scene="train", width=84, height=84)
+    names = house_names("train")
+    feats, nexts, acts = [], [], []
+    for k in range(episodes):
+        obs, _ = env.reset(seed=int(rng.integers(2**31)), options={"scene": names[k % len(names)]})
+        stack = FrameStack(84, 84)
+        frames = [stack.reset(obs)]
+        actions = rng.integers(0, 3, size=steps)
+        for a in actions:
+            obs, *_ = env.step(int(a))
+            frames.append(stack.step(obs))
+        with torch.no_grad():
+            phi = phi_net(torch.as_tensor(np.stack(frames)))
+        feats.append(phi[:-1])
+        nexts.append(phi[1:])
+        acts.append(torch.as_tensor(actions))
+        print(f"collected {k + 1}/{episodes} episodes", file=sys.stderr)
+    phi_t, phi_n, act = torch.cat(feats), torch.cat(nexts), torch.cat(acts)
+    model = ForwardModel()
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    gen = torch.Generator().manual_seed(seed)
+    for epoch in range(epochs):
+        order = torch.randperm(len(act), generator=gen)
+        total = 0.0
+        for s in range(0, len(act), 256):
+            idx = order[s:s + 256]
+            loss = forward_loss(model(phi_t[idx], act[idx]), phi_n[idx])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(idx)
+        print(f"epoch {epoch + 1}/{epochs}: forward loss {total / len(act):.4f}", file=sys.stderr)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(model.state_dict(), out)
+    digest = sha256_of(out)
+    (out.with_suffix(".json")).write_text(json.dumps({
+        "version": REFERENCE_VERSION, "sha256": digest, "features_seed": FEATURES_SEED,
+        "recipe": {"episodes": episodes, "steps": steps, "epochs": epochs, "seed": seed,
+                   "agent": "uniform random", "houses": "train/00..train/60", "resolution": 84,
+                   "optimizer": "Adam lr 1e-3 batch 256"},
+        "command": "python -m ex2_gym.metrics.surprisal"}, indent=1) + "\n")
+    return digest
+
+
+if __name__ == "__main__":
+    print(train_reference())

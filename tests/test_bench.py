@@ -1,0 +1,135 @@
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ex2_gym.agents import AgentLoadError, load_agent
+from ex2_gym.bench.episodes import EpisodeSetError, load_episode_set
+from ex2_gym.metrics.surprisal import ReferenceModelError, ReferenceSurprisal, navigation_score
+
+
+def test_standard_episode_sets_have_the_papers_counts_and_checksums():
+    doc, episodes = load_episode_set("test")
+    assert len(episodes) == 1008 and doc["steps"] == 1000
+    assert {e.scene for e in episodes} == {f"test/{i:02d}" for i in range(18)}
+    assert len(load_episode_set("val")[1]) == 88
+    assert 1 <= len(load_episode_set("mini")[1]) <= 10
+
+
+def test_an_edited_episode_set_is_refused(tmp_path):
+    from ex2_gym.bench.episodes import EPISODES_DIR
+
+    doc = json.loads((EPISODES_DIR / "mini.json").read_text())
+    doc["episodes"][0]["start"][0] += 0.5
+    path = tmp_path / "edited.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(EpisodeSetError, match="checksum mismatch"):
+        load_episode_set(str(path))
+    with pytest.raises(EpisodeSetError, match="standard sets are test, val, mini"):
+        load_episode_set("huge")
+
+
+def test_navigation_score_sums_windows_of_20():
+    s = np.arange(45, dtype=float)  # two full windows, a partial one left out
+    assert navigation_score(s) == pytest.approx((s[:20].sum() + s[20:40].sum()) / 2)
+    assert np.isnan(navigation_score(np.ones(5)))
+
+
+def test_reference_model_is_deterministic_and_checked(tmp_path):
+    ref = ReferenceSurprisal()
+    rng = np.random.default_rng(0)
+    frames = rng.integers(0, 256, (11, 8, 84, 84), dtype=np.uint8)
+    actions = rng.integers(0, 3, 10)
+    a, b = ref.score(frames, actions), ReferenceSurprisal().score(frames, actions)
+    assert a.shape == (10,) and np.all(a >= 0)
+    np.testing.assert_array_equal(a, b)
+    from ex2_gym.metrics.surprisal import REFERENCE_PATH
+
+    tampered = tmp_path / "w.pt"
+    tampered.write_bytes(REFERENCE_PATH.read_bytes() + b"\0")
+    with pytest.raises(ReferenceModelError, match="does not match"):
+        ReferenceSurprisal(tampered)
+
+
+def test_agent_loading_errors():
+    with pytest.raises(AgentLoadError, match="cannot import 'no_such_pkg'"):
+        load_agent("no_such_pkg.agent")
+    with pytest.raises(AgentLoadError, match="has no callable 'make_agent'"):
+        load_agent("ex2_gym.taxonomy")
+    with pytest.raises(AgentLoadError, match="lacks reset"):
+        load_agent("ex2_gym.taxonomy:category_index", name="chair")
+    agent = load_agent("baselines.random")
+    agent.reset(3)
+    a = [agent.act({}, {}) for _ in range(20)]
+    agent.reset(3)
+    assert a == [agent.act({}, {}) for _ in range(20)] and set(a) <= {0, 1, 2}
+
+
+def test_checkpoint_that_does_not_match(tmp_path):
+    from baselines.policy import CheckpointError, PolicyAgent
+
+    with pytest.raises(CheckpointError, match="not found"):
+        PolicyAgent(tmp_path / "missing.zip")
+    bad = tmp_path / "bad.zip"
+    bad.write_bytes(b"not a zip")
+    bad.with_suffix(".json").write_text(json.dumps({"format": "ex2-policy", "version": 1, "modality": "rgbd"}))
+    with pytest.raises(CheckpointError, match="cannot load the policy"):
+        PolicyAgent(bad)
+    bad.with_suffix(".json").write_text(json.dumps({"format": "ex2-policy", "version": 1, "modality": "rgb"}))
+    with pytest.raises(CheckpointError, match="trained on modality 'rgb', not 'rgbd'"):
+        PolicyAgent(bad, modality="rgbd")
+
+
+def _bench(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "ex2_gym.bench.cli", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=600)
+
+
+def test_bench_runs_resumes_and_is_independent_of_workers(tmp_path):
+    one = _bench("--agent", "baselines.random", "--split", "mini", "--episodes", "2", "--out", str(tmp_path / "a"))
+    assert one.returncode == 0, one.stderr
+    assert "| agent | surprisal ↑ | area seen (m²) ↑ | objects seen (%) ↑ | episodes |" in one.stdout
+    two = _bench("--agent", "baselines.random", "--split", "mini", "--episodes", "2", "--workers", "2",
+                 "--out", str(tmp_path / "b"))
+    assert two.returncode == 0, two.stderr
+    for rec in (tmp_path / "a" / "records").glob("*.json"):
+        assert rec.read_bytes() == (tmp_path / "b" / "records" / rec.name).read_bytes()
+    results = json.loads((tmp_path / "a" / "results.json").read_text())
+    assert results["episodes"] == 2 and results["summary"]["area"]["mean"] > 0
+    assert (tmp_path / "a" / "trajectories.png").stat().st_size > 10_000
+    # resume: the records are read back, not rerun; a corrupt one is a clear error and kept
+    again = _bench("--agent", "baselines.random", "--split", "mini", "--episodes", "2", "--out", str(tmp_path / "a"))
+    assert again.returncode == 0 and "resuming: 2 of 2" in again.stderr
+    victim = next((tmp_path / "a" / "records").glob("*.json"))
+    victim.write_text(victim.read_text()[:100])
+    broken = _bench("--agent", "baselines.random", "--split", "mini", "--episodes", "2", "--out", str(tmp_path / "a"))
+    assert broken.returncode == 2 and "corrupt episode record" in broken.stderr and victim.exists()
+
+
+def test_bench_bad_agent_is_a_clear_message(tmp_path):
+    res = _bench("--agent", "nope.agent", "--split", "mini", "--out", str(tmp_path / "x"))
+    assert res.returncode == 2 and "cannot import 'nope'" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_train_smoke_then_resume(tmp_path):
+    from baselines.train import main
+
+    out = tmp_path / "run"
+    assert main(["--agent", "ex2", "--steps", "256", "--n-envs", "2", "--n-steps", "64",
+                 "--checkpoint-every", "128", "--out", str(out), "--export", str(tmp_path / "p.zip")]) == 0
+    rows = (out / "progress.csv").read_text().splitlines()
+    assert rows[0].startswith("steps,wall_s,steps_per_s,surprisal_mean") and len(rows) == 3
+    assert (out / "curve.png").exists() and (out / "checkpoint" / "model.zip").exists()
+    assert main(["--agent", "ex2", "--steps", "384", "--n-envs", "2", "--n-steps", "64",
+                 "--checkpoint-every", "128", "--out", str(out)]) == 0
+    assert json.loads((out / "run.json").read_text())["steps"] == 384
+    from baselines.policy import PolicyAgent
+
+    agent = PolicyAgent(tmp_path / "p.zip")
+    agent.reset(0)
+    obs = {"rgb": np.zeros((84, 84, 3), np.uint8), "depth": np.zeros((84, 84, 1), np.float32)}
+    assert agent.act(obs, {}) in (0, 1, 2)
