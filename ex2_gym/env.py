@@ -214,7 +214,7 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         for key in self.sensors:
             obs[key] = {"rgb": frame.rgb, "depth": frame.depth, "semantic": frame.category,
                         "instance": frame.instance}[key]
-        inst_cat = self.sim.renderer._instance_category
+        inst_cat = self.sim.instance_category
         counts = np.bincount(frame.instance.ravel(), minlength=len(inst_cat))
         counts[0] = 0
         fractions = counts / frame.instance.size

@@ -3,8 +3,9 @@
 eX² (Section III-A) feeds its policy and curiosity models grayscale RGB plus depth, cropped and
 resized to 84x84, stacked over the last 4 steps. :func:`paper_preprocessing` composes:
 
-1. :class:`GrayDepth84` (:class:`GrayDepth` per frame): RGB to grayscale (ITU-R BT.601 luma) and depth to 0..255, a centre
-   crop to a square, a bilinear resize to 84x84, as ``uint8 (2, 84, 84)`` channels-first;
+1. :class:`GrayDepth84` (:class:`GrayDepth` per frame): RGB to grayscale (ITU-R BT.601
+   luma) and depth to 0..255, a centre crop to a square, a bilinear resize to 84x84, as
+   ``uint8 (2, 84, 84)`` channels-first;
 2. Gymnasium's ``FrameStackObservation`` over 4 steps (at reset, the first observation
    fills the stack, as in Atari-style stacking);
 3. Gymnasium's ``ReshapeObservation`` to ``uint8 (8, 84, 84)``, frames oldest first, each as

@@ -133,3 +133,12 @@ def test_train_smoke_then_resume(tmp_path):
     agent.reset(0)
     obs = {"rgb": np.zeros((84, 84, 3), np.uint8), "depth": np.zeros((84, 84, 1), np.float32)}
     assert agent.act(obs, {}) in (0, 1, 2)
+
+
+def test_episode_subsets_are_spread_over_houses():
+    from ex2_gym.bench.cli import round_robin
+
+    _, episodes = load_episode_set("test")
+    first = round_robin(episodes)[:36]
+    scenes = [e.scene for e in first]
+    assert all(scenes.count(f"test/{i:02d}") == 2 for i in range(18))

@@ -9,8 +9,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ex2_gym.metrics.captions import (
-    Caption, CaptionScoring, EpisodeSpeech, coverage, diversity, intersection_score,
-    score_episodes, summarise,
+    Caption,
+    CaptionScoring,
+    EpisodeSpeech,
+    coverage,
+    diversity,
+    intersection_score,
+    score_episodes,
+    summarise,
 )
 from ex2_gym.metrics.language import WordVectors, extract_nouns
 from ex2_gym.metrics.records import RecordError, dump_speech_records, parse_speech_records
@@ -184,7 +190,8 @@ def test_cli_prints_the_table_row_and_writes_scores(tmp_path, capsys):
 
     rec = tmp_path / "speech.json"
     rec.write_text(json.dumps({"format": "ex2-speech-records", "version": 1, "episodes": [
-        {"episode": "a", "captions": [{"step": 3, "text": "a bed and a chair", "category_fractions": {"bed": 0.3, "chair": 0.05}},
+        {"episode": "a", "captions": [{"step": 3, "text": "a bed and a chair",
+                                       "category_fractions": {"bed": 0.3, "chair": 0.05}},
                                       {"step": 9, "text": "a sofa", "category_fractions": {"sofa": 0.2}}]}]}))
     out = tmp_path / "scores.json"
     assert main([str(rec), "-o", str(out), "--name", "object"]) == 0

@@ -7,8 +7,15 @@ import pytest
 import torch
 
 from ex2_gym.curiosity import (
-    Curiosity, CuriosityConfig, ForwardModel, RandomFeatures, RepeatPenalty, dynamics_loss,
-    forward_loss, inverse_loss, surprisal,
+    Curiosity,
+    CuriosityConfig,
+    ForwardModel,
+    RandomFeatures,
+    RepeatPenalty,
+    dynamics_loss,
+    forward_loss,
+    inverse_loss,
+    surprisal,
 )
 
 

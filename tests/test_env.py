@@ -192,7 +192,7 @@ def test_corrupt_scene_file_is_a_clear_error(tmp_path):
     bad = tmp_path / "broken.ex2scene"
     bad.write_bytes(b"PK\x03\x04 garbage")
     env = gym.make("ExploreExplain-v0", scene=str(bad))
-    with pytest.raises(SceneFileError, match="broken.ex2scene"):
+    with pytest.raises(SceneFileError, match=r"broken\.ex2scene"):
         env.reset(seed=0)
 
 

@@ -22,7 +22,7 @@ def test_taxonomy_has_42_rows_and_15_speaker_categories():
 def test_splits_have_matterport_sizes():
     assert SPLITS == {"train": 61, "val": 11, "test": 18}
     assert house_names("test")[7] == "test/07"
-    with pytest.raises(ValueError, match="test/00..test/17"):
+    with pytest.raises(ValueError, match=r"test/00\.\.test/17"):
         parse_house_name("test/18")
     with pytest.raises(ValueError, match="unknown split"):
         house_names("kitchen")
@@ -107,7 +107,7 @@ def test_reader_rejects_corrupt_files(tmp_path, house):
     path = house.save(tmp_path / "h.ex2scene")
     truncated = tmp_path / "truncated.ex2scene"
     truncated.write_bytes(path.read_bytes()[:5000])
-    with pytest.raises(SceneFileError, match="truncated.ex2scene"):
+    with pytest.raises(SceneFileError, match=r"truncated\.ex2scene"):
         Scene.load(truncated)
     junk = tmp_path / "junk.ex2scene"
     junk.write_text("not a scene")

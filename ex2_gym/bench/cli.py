@@ -32,13 +32,25 @@ def _options(pairs: list[str]) -> dict[str, Any]:
     return out
 
 
+def round_robin(episodes: list) -> list:  # type: ignore[type-arg]
+    """Episodes ordered #00 of every house, then #01 of every house, ... (stable)."""
+    rank: dict[str, int] = {}
+    keyed = []
+    for i, ep in enumerate(episodes):
+        k = rank.get(ep.scene, 0)
+        rank[ep.scene] = k + 1
+        keyed.append((k, i, ep))
+    return [ep for _, _, ep in sorted(keyed, key=lambda t: (t[0], t[1]))]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="ex2-bench", description=__doc__.split("\n\n")[0])
     parser.add_argument("--agent", required=True, help="agent module (baselines.ex2) or module:factory")
     parser.add_argument("--agent-option", action="append", default=[], metavar="KEY=VALUE",
                         help="keyword passed to the agent's factory (repeatable), e.g. modality=rgb")
     parser.add_argument("--split", default="test", help="episode set: test, val, mini, or a set file")
-    parser.add_argument("--episodes", type=int, default=None, help="run only the first N episodes")
+    parser.add_argument("--episodes", type=int, default=None,
+                        help="run N episodes: the first N taken round-robin over the set's houses")
     parser.add_argument("--workers", type=int, default=1, help="parallel worker processes")
     parser.add_argument("--out", type=Path, default=None, help="run folder")
     parser.add_argument("--name", default=None, help="row name in tables (default from the agent)")
@@ -65,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
         return fail(str(exc))
     except TypeError as exc:
         return fail(f"--agent {args.agent!r}: bad --agent-option ({exc})")
-    episodes = episodes[: args.episodes] if args.episodes else episodes
+    if args.episodes:
+        episodes = round_robin(episodes)[: args.episodes]
     name = args.name or args.agent.split(":")[0].split(".")[-1] + "".join(
         f"-{v}" for v in options.values())
     out = args.out or Path("bench-runs") / f"{name}-{doc['name']}"

@@ -27,6 +27,7 @@ Edge cases (each tested):
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Final
@@ -169,7 +170,7 @@ def score_episodes(episodes: Sequence[EpisodeSpeech], scoring: CaptionScoring = 
         cov = {key: (float(np.mean(v)) if v else None) for key, v in values.items()}
         skipped = {key: len(ep.captions) - len(v) for key, v in values.items()}
         divs = [_diversity_from(len(a), len(b), _assignment(vectors.similarity_rows(a, b), pt))
-                for a, b in zip(noun_rows[:-1], noun_rows[1:])]
+                for a, b in itertools.pairwise(noun_rows)]
         out.append(EpisodeScores(
             episode=ep.episode, coverage=cov, skipped=skipped,
             diversity=float(np.mean(divs)) if divs else None, loquacity=len(ep.captions),

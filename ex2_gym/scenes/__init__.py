@@ -14,7 +14,11 @@ from functools import lru_cache
 from pathlib import Path
 
 from ex2_gym.scenes.procedural import (
-    GENERATOR_VERSION, SPLITS, generate_house, house_name, parse_house_name,
+    GENERATOR_VERSION,
+    SPLITS,
+    generate_house,
+    house_name,
+    parse_house_name,
 )
 from ex2_gym.scenes.scene import Instance, NavigableMap, Room, Scene, SceneFileError
 
@@ -43,7 +47,7 @@ def resolve_scene_names(scene: str) -> tuple[str, ...]:
     """A split name expands to its houses; a house name or a scene file stands for itself."""
     if scene in SPLITS:
         return house_names(scene)
-    if scene.endswith(SCENE_SUFFIX) or os.sep in scene and Path(scene).exists():
+    if scene.endswith(SCENE_SUFFIX) or (os.sep in scene and Path(scene).exists()):
         return (scene,)
     parse_house_name(scene)  # raises a ValueError listing what is allowed
     return (scene,)

@@ -17,7 +17,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from ex2_gym.scenes.geometry import (
-    FABRIC, FOLIAGE, PAINTING, PLAIN, PLASTER, STONE, WOOD, Frame, MeshBuilder, Pattern,
+    FABRIC,
+    FOLIAGE,
+    PAINTING,
+    PLAIN,
+    PLASTER,
+    STONE,
+    WOOD,
+    Frame,
+    MeshBuilder,
+    Pattern,
 )
 
 RGB = tuple[float, float, float]
@@ -211,7 +220,8 @@ def _drawers(c: Ctx, f: Frame, w: float, d: float, z0: float, z1: float, n: int,
     for k in range(n):
         a, b = z0 + k * dh + 0.015, z0 + (k + 1) * dh - 0.015
         c.mesh.box((-w / 2 + 0.03, d / 2, a), (w / 2 - 0.03, d / 2 + 0.015, b), inst, front, f)
-        c.mesh.box((-0.06, d / 2 + 0.015, (a + b) / 2 - 0.012), (0.06, d / 2 + 0.035, (a + b) / 2 + 0.012), inst, knob, f)
+        zc = (a + b) / 2
+        c.mesh.box((-0.06, d / 2 + 0.015, zc - 0.012), (0.06, d / 2 + 0.035, zc + 0.012), inst, knob, f)
 
 
 def chest_of_drawers(c: Ctx, f: Frame, w: float, d: float, h: float, label: str = "dresser") -> None:
@@ -315,8 +325,8 @@ def shelving(c: Ctx, f: Frame, w: float, d: float, h: float) -> None:
 def plant(c: Ctx, f: Frame, w: float, d: float, h: float) -> None:
     inst = c.new_instance("plant", "potted plant")
     r = min(w, d) / 2
-    c.mesh.cylinder((0, 0), 0, 0.3, r * 0.6, inst, c.mat(c.tint(((0.7, 0.35, 0.2), (0.85, 0.85, 0.8), (0.25, 0.25, 0.28)))),
-                    f, r1=r * 0.75, segments=12)
+    pot = c.mat(c.tint(((0.7, 0.35, 0.2), (0.85, 0.85, 0.8), (0.25, 0.25, 0.28))))
+    c.mesh.cylinder((0, 0), 0, 0.3, r * 0.6, inst, pot, f, r1=r * 0.75, segments=12)
     g = c.mat(c.tint(GREENS, 0.1), FOLIAGE)
     c.mesh.cylinder((0, 0), 0.3, h * 0.6, 0.02, inst, c.mat((0.35, 0.25, 0.15)), f, segments=5)
     for k in range(3):
@@ -488,7 +498,8 @@ def treadmill(c: Ctx, f: Frame, w: float, d: float, h: float) -> None:
     c.mesh.box((-w / 2, -d / 2, 0), (w / 2, d / 2, 0.2), inst, dark, f)
     c.mesh.box((-w / 2 + 0.08, -d / 2 + 0.1, 0.2), (w / 2 - 0.08, d / 2 - 0.3, 0.21), inst, c.mat(BLACK), f)
     for sx in (-1, 1):
-        c.mesh.box((sx * (w / 2 - 0.04) - 0.03, d / 2 - 0.2, 0.2), (sx * (w / 2 - 0.04) + 0.03, d / 2 - 0.14, 1.2), inst, c.mat(METAL), f)
+        x = sx * (w / 2 - 0.04)
+        c.mesh.box((x - 0.03, d / 2 - 0.2, 0.2), (x + 0.03, d / 2 - 0.14, 1.2), inst, c.mat(METAL), f)
     c.mesh.box((-w / 2 + 0.04, d / 2 - 0.28, 1.1), (w / 2 - 0.04, d / 2 - 0.1, 1.3), inst, dark, f)
 
 
@@ -529,10 +540,12 @@ def towel(c: Ctx, f: Frame, w: float, z0: float, z1: float) -> None:
 def wall_tv(c: Ctx, f: Frame, w: float, z0: float, z1: float) -> None:
     inst = c.new_instance("tv_monitor", "television")
     c.mesh.box((-w / 2, 0, z0), (w / 2, 0.05, z1), inst, c.mat(BLACK), f)
-    c.mesh.box((-w / 2 + 0.02, 0.05, z0 + 0.02), (w / 2 - 0.02, 0.055, z1 - 0.02), inst, c.mat((0.12, 0.16, 0.22), STONE), f)
+    screen = c.mat((0.12, 0.16, 0.22), STONE)
+    c.mesh.box((-w / 2 + 0.02, 0.05, z0 + 0.02), (w / 2 - 0.02, 0.055, z1 - 0.02), inst, screen, f)
 
 
 def board_panel(c: Ctx, f: Frame, w: float, z0: float, z1: float) -> None:
     inst = c.new_instance("board_panel", "whiteboard")
     c.mesh.box((-w / 2, 0, z0), (w / 2, 0.02, z1), inst, c.mat(METAL), f)
-    c.mesh.box((-w / 2 + 0.02, 0.02, z0 + 0.02), (w / 2 - 0.02, 0.025, z1 - 0.02), inst, c.mat((0.96, 0.96, 0.96), PLASTER), f)
+    board = c.mat((0.96, 0.96, 0.96), PLASTER)
+    c.mesh.box((-w / 2 + 0.02, 0.02, z0 + 0.02), (w / 2 - 0.02, 0.025, z1 - 0.02), inst, board, f)

@@ -33,7 +33,14 @@ from scipy.ndimage import label
 
 from ex2_gym.scenes import furniture as fu
 from ex2_gym.scenes.geometry import (
-    FLOORBOARD, PLAIN, PLASTER, SMALL_TILES, TILES, WOOD, Frame, MeshBuilder,
+    FLOORBOARD,
+    PLAIN,
+    PLASTER,
+    SMALL_TILES,
+    TILES,
+    WOOD,
+    Frame,
+    MeshBuilder,
 )
 from ex2_gym.scenes.navmap import build_navmap
 from ex2_gym.scenes.scene import Instance, Room, Scene, largest_component
@@ -438,7 +445,6 @@ def _build_shell(h: _House, plans: list[RoomPlan], doors: list[Door], ceiling: f
         for rid in dr.rooms:
             p = plans[rid]
             mid = (dr.s0 + dr.s1) / 2
-            w = dr.s1 - dr.s0
             if dr.vertical:
                 inside = 1 if p.rect.x0 >= dr.line - 1e-6 else -1
                 p.door_points.append((dr.line + inside * (WALL_T + 0.3), mid))
@@ -449,7 +455,6 @@ def _build_shell(h: _House, plans: list[RoomPlan], doors: list[Door], ceiling: f
                 p.door_points.append((mid, dr.line + inside * (WALL_T + 0.3)))
                 y0, y1 = sorted((dr.line, dr.line + inside * 0.9))
                 p.keepout.append(Rect(dr.s0 - 0.05, y0, dr.s1 + 0.05, y1))
-            del w
 
 
 def _wall_slab(h: _House, r: Rect, side: int, openings: list[Opening], ceiling: float,
@@ -537,7 +542,7 @@ def _sample(rng: np.random.Generator, lo_hi: tuple[float, float]) -> float:
     return float(rng.uniform(*lo_hi)) if lo_hi[1] > lo_hi[0] else float(lo_hi[0])
 
 
-def _place_item(h: _House, p: RoomPlan, item: Item, ceiling: float) -> bool:
+def _place_item(h: _House, p: RoomPlan, item: Item) -> bool:
     rng = h.rng
     c = h.ctx(p.id)
     for _ in range(25):
@@ -591,7 +596,7 @@ def _furnish(h: _House, p: RoomPlan, ceiling: float) -> None:
         if rng.random() >= item.p:
             continue
         for _ in range(int(rng.integers(item.count[0], item.count[1] + 1))):
-            _place_item(h, p, item, ceiling)
+            _place_item(h, p, item)
     c = h.ctx(p.id)
     r = p.interior
     if p.type != "bathroom" and rng.random() < 0.8:

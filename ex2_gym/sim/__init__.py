@@ -7,5 +7,15 @@ from ex2_gym.sim.renderer import MAX_DEPTH, CameraConfig, Frame, Renderer
 from ex2_gym.sim.simulator import Simulator
 from ex2_gym.sim.topdown import SEEN_RANGE, TopDownMap
 
-__all__ = ["Action", "AgentConfig", "Body", "CameraConfig", "Frame", "MAX_DEPTH", "Renderer",
-           "SEEN_RANGE", "Simulator", "TopDownMap"]
+__all__ = [
+           "MAX_DEPTH",
+           "SEEN_RANGE",
+           "Action",
+           "AgentConfig",
+           "Body",
+           "CameraConfig",
+           "Frame",
+           "Renderer",
+           "Simulator",
+           "TopDownMap",
+]

@@ -85,8 +85,7 @@ class Renderer:
         n_faces = len(scene.faces)
         # Per-face tables with one sentinel row at index F for rays that miss.
         self._face_instance = np.append(scene.face_instance, 0).astype(np.int32)
-        self._instance_category = scene.instance_category
-        self._face_category = self._instance_category[self._face_instance]
+        self.instance_category = scene.instance_category
         normals = face_normals(scene.vertices, scene.faces).astype(np.float64)
         mats = scene.materials.astype(np.float64).copy()
         mats[:, 9] = 1.0 / np.where(mats[:, 9] > 0, mats[:, 9], 1.0)  # tiles: store 1 / size
@@ -135,7 +134,7 @@ class Renderer:
         rays = self._rays
         w, h = self.camera.width, self.camera.height
         inst = self._face_instance.take(prim)
-        category = self._instance_category.take(inst)
+        category = self.instance_category.take(inst)
         depth = np.minimum(t, MAX_DEPTH)
         depth *= 1.0 / MAX_DEPTH
         rgb = self._shade(rays, t, prim)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 
@@ -87,9 +86,10 @@ class Simulator:
         self.x, self.y, self.yaw, collided = self.body.step(self.x, self.y, self.yaw, action)
         return collided, self.topdown.observe(self.x, self.y, self.yaw)
 
+    @property
+    def instance_category(self) -> np.ndarray:
+        """``(I + 1,) int32``: the mpcat40 index of each instance id (0 = void)."""
+        return self.renderer.instance_category
+
     def render(self) -> Frame:
         return self.renderer.render(self.x, self.y, self.agent.camera_height, self.yaw)
-
-    def with_camera(self, camera: CameraConfig) -> Simulator:
-        """A simulator of the same scene and agent with another camera."""
-        return Simulator(self.scene, replace(self.agent), camera, self.seen_range)
