@@ -56,7 +56,7 @@ def test_reference_model_is_deterministic_and_checked(tmp_path):
 
 
 def test_agent_loading_errors():
-    with pytest.raises(AgentLoadError, match="cannot import 'no_such_pkg'"):
+    with pytest.raises(AgentLoadError, match="cannot import 'no_such_pkg.agent'"):
         load_agent("no_such_pkg.agent")
     with pytest.raises(AgentLoadError, match="has no callable 'make_agent'"):
         load_agent("ex2_gym.taxonomy")
@@ -112,7 +112,7 @@ def test_bench_runs_resumes_and_is_independent_of_workers(tmp_path):
 
 def test_bench_bad_agent_is_a_clear_message(tmp_path):
     res = _bench("--agent", "nope.agent", "--split", "mini", "--out", str(tmp_path / "x"))
-    assert res.returncode == 2 and "cannot import 'nope'" in res.stderr and "Traceback" not in res.stderr
+    assert res.returncode == 2 and "cannot import 'nope.agent'" in res.stderr and "Traceback" not in res.stderr
 
 
 def test_train_smoke_then_resume(tmp_path):
