@@ -56,7 +56,7 @@ def test_reference_model_is_deterministic_and_checked(tmp_path):
 
 
 def test_agent_loading_errors():
-    with pytest.raises(AgentLoadError, match="cannot import 'no_such_pkg.agent'"):
+    with pytest.raises(AgentLoadError, match=r"cannot import 'no_such_pkg\.agent'"):
         load_agent("no_such_pkg.agent")
     with pytest.raises(AgentLoadError, match="has no callable 'make_agent'"):
         load_agent("ex2_gym.taxonomy")

@@ -1,7 +1,6 @@
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 import pytest
@@ -201,7 +200,8 @@ def test_cli_prints_the_table_row_and_writes_scores(tmp_path, capsys):
     doc = json.loads(out.read_text())
     assert doc["format"] == "ex2-caption-scores" and doc["version"] == 1
     assert doc["summary"]["loquacity"]["mean"] == 2.0
-    assert math.isclose(doc["episodes"][0]["diversity"], 1.0, rel_tol=1e-9) or doc["episodes"][0]["diversity"] < 1.0
+    assert 0.0 < doc["episodes"][0]["diversity"] < 1.0  # {bed, chair} vs {sofa}: related, not equal
+    assert doc["episodes"][0]["nouns"] == [["bed", "chair"], ["sofa"]]
 
 
 def test_cli_rejects_a_bad_file_with_exit_2(tmp_path):
