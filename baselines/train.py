@@ -1,7 +1,7 @@
 """``ex2-train``: train a curiosity baseline with PPO on the train houses.
 
 Reads top to bottom: arguments, seeding, environments, curiosity, PPO, the loop (inside SB3's
-``learn``, observed by :class:`TrainingMonitor`), export. PPO as in the paper (Section IV-A):
+``learn``, observed by the monitor callback of :func:`_monitor`), export. PPO as in the paper (Section IV-A):
 Adam, learning rate 1e-4, rollouts of 128 steps, 3 epochs per rollout, parallel environments.
 
 A run folder holds ``checkpoint/`` (the full PPO model with its optimiser, the curiosity

@@ -210,10 +210,9 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         assert self.sim is not None
         frame = self.sim.render()
         self._frame = frame
-        obs: dict[str, np.ndarray] = {}
-        for key in self.sensors:
-            obs[key] = {"rgb": frame.rgb, "depth": frame.depth, "semantic": frame.category,
-                        "instance": frame.instance}[key]
+        views = {"rgb": frame.rgb, "depth": frame.depth, "semantic": frame.category,
+                 "instance": frame.instance}
+        obs = {key: views[key] for key in self.sensors}
         inst_cat = self.sim.instance_category
         counts = np.bincount(frame.instance.ravel(), minlength=len(inst_cat))
         counts[0] = 0
