@@ -78,12 +78,14 @@ class MeshBuilder:
             self._materials.append(row)
         return self._material_index[row]
 
-    def add(self, vertices: np.ndarray, faces: np.ndarray, instance: int, material: int) -> None:
+    def add(self, vertices: np.ndarray, faces: np.ndarray, instance: int | np.ndarray,
+            material: int | np.ndarray) -> None:
+        """Append triangles; ``instance`` and ``material`` are one value or one per face."""
         self._vertices.append(np.asarray(vertices, dtype=np.float64))
         self._faces.append(np.asarray(faces, dtype=np.int64) + self._count)
         n = len(faces)
-        self._instance.append(np.full(n, instance, dtype=np.int32))
-        self._material.append(np.full(n, material, dtype=np.int32))
+        self._instance.append(np.broadcast_to(np.asarray(instance, dtype=np.int32), (n,)).copy())
+        self._material.append(np.broadcast_to(np.asarray(material, dtype=np.int32), (n,)).copy())
         self._count += len(vertices)
 
     def box(self, lo: tuple[float, float, float], hi: tuple[float, float, float],
