@@ -79,7 +79,13 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
 
     ## Arguments
     - ``scene``: a house (``"test/07"``), a split to draw houses from (``"train"``, ``"val"``,
-      ``"test"``), a path to an ``.ex2scene`` file, or a sequence of these. Default ``"test"``.
+      ``"test"``), a path to an ``.ex2scene`` file, a dataset scene or collection (a file or
+      folder of Matterport3D, HM3D, Replica, ScanNet, ProcTHOR, OBJ or glTF: see
+      ``ex2_gym.scenes.loaders``; loaded once, then cached), or a sequence of these. Default
+      ``"test"``.
+    - ``format``: the dataset format of path scenes, detected from the file names when ``None``.
+    - ``scene_options``: loader options (``mapping``, ``up``, ``floor_z``, ``assets``,
+      ``label_table``: :class:`~ex2_gym.scenes.loaders.LoadOptions`).
     - ``width``, ``height``: image size in pixels (8..2048), default 128x128.
     - ``hfov``: horizontal field of view in degrees (0, 180), default 90.
     - ``sensors``: subset of ``("rgb", "depth", "semantic", "instance")``, default rgb + depth.
@@ -107,11 +113,18 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         agent: AgentConfig | None = None,
         max_visible: int = 32,
         speaker_categories: Sequence[str] = SPEAKER_CATEGORIES,
+        format: str | None = None,
+        scene_options: dict[str, Any] | None = None,
     ) -> None:
         names = [scene] if isinstance(scene, str) else list(scene)
         if not names:
             raise ValueError("scene: got an empty sequence; name at least one house, split or file")
-        self.scene_names: tuple[str, ...] = tuple(n for s in names for n in resolve_scene_names(s))
+        from ex2_gym.scenes.loaders import LoadOptions
+
+        LoadOptions(**(scene_options or {}))  # raises on unknown options before any scene loads
+        self.scene_format = format
+        self.scene_options: tuple[tuple[str, Any], ...] = tuple(sorted((scene_options or {}).items()))
+        self.scene_names: tuple[str, ...] = tuple(n for s in names for n in resolve_scene_names(s, format))
         for key, value in (("width", width), ("height", height)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 8 <= value <= 2048:
                 raise ValueError(f"{key}={value!r}: expected an integer number of pixels in 8..2048")
@@ -159,7 +172,7 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         if unknown:
             raise ValueError(f"reset options {sorted(unknown)}: allowed keys are 'scene', 'start_pose'")
         if "scene" in options:
-            names = resolve_scene_names(str(options["scene"]))
+            names = resolve_scene_names(str(options["scene"]), self.scene_format)
             name = names[int(self.np_random.integers(len(names)))]
         else:
             name = self.scene_names[int(self.np_random.integers(len(self.scene_names)))]
@@ -203,7 +216,8 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
     # -- helpers --------------------------------------------------------------------------
     def _simulator(self, name: str) -> Simulator:
         if name not in self._sims:
-            self._sims[name] = Simulator(load_scene(name), self.agent, self.camera)
+            self._sims[name] = Simulator(load_scene(name, self.scene_format, self.scene_options),
+                                         self.agent, self.camera)
         return self._sims[name]
 
     def _observe(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

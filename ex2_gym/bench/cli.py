@@ -85,7 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     from ex2_gym.bench.run import RunSpec, run_episodes
 
-    spec = RunSpec(args.agent, options, {"name": doc["name"], "checksum": doc["checksum"]}, doc["steps"])
+    spec = RunSpec(args.agent, options, {"name": doc["name"], "checksum": doc["checksum"]}, doc["steps"],
+                   scene_format=doc.get("scene_format"), scene_options=doc.get("scene_options") or {})
     run_meta = {"agent": args.agent, "agent_options": options, "episode_set": spec.episode_set,
                 "steps": spec.steps, "resolution": spec.resolution}
     meta_path = out / "run.json"

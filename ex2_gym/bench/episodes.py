@@ -6,7 +6,10 @@ File ``benchmark/episodes/<name>.json`` (``"format": "ex2-episode-set"``, ``"ver
      "generator": "procedural-v1", "steps": 1000, "checksum": "<sha256 of the episodes>",
      "episodes": [{"id": "test/07#03", "scene": "test/07", "start": [x, y, yaw], "seed": 123}]}
 
-``start`` is metres and radians; ``seed`` seeds the agent's ``reset``. The checksum is the
+``start`` is metres and radians; ``seed`` seeds the agent's ``reset``. Sets drawn on dataset
+scenes (``ex2-scene episodes``) have ``"generator": "datasets-v<loader version>"`` and record
+``scene_format`` and ``scene_options`` (how the scenes were loaded); their ``scene`` fields are
+the scenes' paths. The checksum is the
 SHA-256 of the canonical JSON (sorted keys, no spaces) of the ``episodes`` list, so an edited
 set is refused.
 """
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -52,24 +56,45 @@ def _checksum(episodes: list[dict[str, Any]]) -> str:
 
 def draw_episode_set(name: str, split: str, per_house: int, houses: int | None, seed: int,
                      steps: int = 1000) -> dict[str, Any]:
-    """Draw start poses uniformly from each house's largest navigable region."""
-    from ex2_gym.scenes import house_names, load_scene
+    """Draw start poses uniformly from each procedural house's largest navigable region."""
+    from ex2_gym.scenes import house_names
     from ex2_gym.scenes.procedural import GENERATOR_VERSION
+
+    return draw_scene_episodes(name, house_names(split)[:houses], per_house, seed, steps,
+                               generator=f"procedural-v{GENERATOR_VERSION}")
+
+
+def draw_scene_episodes(name: str, scenes: Sequence[str], per_scene: int, seed: int, steps: int = 1000,
+                        format: str | None = None, scene_options: dict[str, Any] | None = None,
+                        generator: str | None = None) -> dict[str, Any]:
+    """Draw ``per_scene`` start poses in each of ``scenes`` (procedural houses or dataset scenes),
+    uniformly over each scene's largest navigable region, from ``seed``.
+
+    Dataset sets record ``format`` and ``scene_options`` so that ``ex2-bench`` loads the scenes
+    the same way; their scene names are the paths as given."""
+    from ex2_gym.scenes import load_scene
+    from ex2_gym.scenes.loaders.common import LOADER_VERSION
     from ex2_gym.sim import Simulator
 
+    if per_scene < 1 or not scenes:
+        raise EpisodeSetError(f"episode set {name!r}: need at least one scene and one episode per scene")
+    options = tuple(sorted((scene_options or {}).items()))
     rng = np.random.default_rng(seed)
-    names = house_names(split)[:houses]
     episodes = []
-    for scene_name in names:
-        sim = Simulator(load_scene(scene_name))
-        for k in range(per_house):
+    for scene_name in scenes:
+        sim = Simulator(load_scene(scene_name, format, options))
+        for k in range(per_scene):
             x, y, yaw = sim.sample_start(rng)
             episodes.append({"id": f"{scene_name}#{k:02d}", "scene": scene_name,
                              "start": [round(x, 4), round(y, 4), round(yaw, 6)],
                              "seed": int(rng.integers(2**31 - 1))})
-    return {"format": EPISODE_SET_FORMAT, "version": EPISODE_SET_VERSION, "name": name, "seed": seed,
-            "generator": f"procedural-v{GENERATOR_VERSION}", "steps": steps,
-            "checksum": _checksum(episodes), "episodes": episodes}
+    doc: dict[str, Any] = {"format": EPISODE_SET_FORMAT, "version": EPISODE_SET_VERSION, "name": name,
+                           "seed": seed, "generator": generator or f"datasets-v{LOADER_VERSION}",
+                           "steps": steps, "checksum": _checksum(episodes), "episodes": episodes}
+    if generator is None:
+        doc["scene_format"] = format
+        doc["scene_options"] = dict(options)
+    return doc
 
 
 def load_episode_set(name_or_path: str) -> tuple[dict[str, Any], list[Episode]]:

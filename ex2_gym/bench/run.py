@@ -33,6 +33,8 @@ class RunSpec:
     episode_set: dict[str, str] = field(default_factory=dict)  # name, checksum
     steps: int = 1000
     resolution: int = RESOLUTION
+    scene_format: str | None = None  # how a dataset episode set's scenes load
+    scene_options: dict[str, Any] = field(default_factory=dict)
 
 
 _worker: dict[str, Any] = {}
@@ -52,7 +54,8 @@ def _init_worker(spec: RunSpec) -> None:
     _worker["agent"] = load_agent(spec.agent, **spec.agent_options)
     _worker["reference"] = ReferenceSurprisal()
     _worker["env"] = gym.make("ExploreExplain-v0", scene="test/00", width=spec.resolution,
-                              height=spec.resolution, max_episode_steps=None).unwrapped
+                              height=spec.resolution, max_episode_steps=None, format=spec.scene_format,
+                              scene_options=spec.scene_options).unwrapped
 
 
 def run_episode(episode: Episode, out: Path) -> dict[str, Any]:

@@ -1,8 +1,9 @@
 """Scene sources and the on-disk scene cache.
 
-``load_scene(name)`` accepts a procedural house name (``"test/07"``) or the path of an
-``.ex2scene`` file. Procedural houses are built on first use and cached under
-:func:`cache_dir` (``$EX2_GYM_CACHE``, else ``$XDG_CACHE_HOME/ex2_gym``, else
+``load_scene(name)`` accepts a procedural house name (``"test/07"``), the path of an
+``.ex2scene`` file, or a dataset scene (a file or folder of Matterport3D, HM3D, Replica,
+ScanNet, ProcTHOR, OBJ or glTF: see ``ex2_gym.scenes.loaders``). Procedural houses are built on
+first use and cached under :func:`cache_dir` (``$EX2_GYM_CACHE``, else ``$XDG_CACHE_HOME/ex2_gym``, else
 ``~/.cache/ex2_gym``), in a folder named after the generator version so that a new generator
 never reads stale houses.
 """
@@ -43,12 +44,32 @@ def house_names(split: str) -> tuple[str, ...]:
     return tuple(house_name(split, i) for i in range(SPLITS[split]))
 
 
-def resolve_scene_names(scene: str) -> tuple[str, ...]:
-    """A split name expands to its houses; a house name or a scene file stands for itself."""
+def _is_path(scene: str) -> bool:
+    return scene.endswith(SCENE_SUFFIX) or Path(scene.rpartition("#")[0] or scene).exists() or Path(scene).exists()
+
+
+def resolve_scene_names(scene: str, format: str | None = None) -> tuple[str, ...]:
+    """A split name expands to its houses, a dataset folder or ProcTHOR ``.jsonl`` to the scenes
+    in it (``ex2_gym.scenes.loaders.find_scenes``); a house name or scene file stands for itself."""
     if scene in SPLITS:
         return house_names(scene)
-    if scene.endswith(SCENE_SUFFIX) or (os.sep in scene and Path(scene).exists()):
+    if scene.endswith(SCENE_SUFFIX):
         return (scene,)
+    if _is_path(scene):
+        from ex2_gym.scenes.loaders import SceneLoadError, detect_format, find_scenes
+
+        try:
+            fmt, _, index = detect_format(scene, format)
+            if not (fmt == "procthor" and index is None and ".jsonl" in scene):
+                return (scene,)
+        except SceneLoadError:
+            if not Path(scene).is_dir():
+                raise
+        names = tuple(find_scenes(scene, format))
+        if not names:
+            raise SceneLoadError(f"{scene}: no scenes found below this folder; expected dataset files "
+                                 "(see ex2_gym.scenes.loaders) or pass format=")
+        return names
     parse_house_name(scene)  # raises a ValueError listing what is allowed
     return (scene,)
 
@@ -59,11 +80,16 @@ def _cache_path(name: str) -> Path:
 
 
 @lru_cache(maxsize=16)
-def load_scene(name: str) -> Scene:
-    """Load a scene by procedural house name or ``.ex2scene`` path (building and caching
-    procedural houses on first use)."""
+def load_scene(name: str, format: str | None = None, options: tuple[tuple[str, object], ...] = ()) -> Scene:
+    """Load a scene by procedural house name, ``.ex2scene`` path or dataset path (building and
+    caching procedural houses and dataset scenes on first use). ``format`` and ``options``
+    (items of ``ex2_gym.scenes.loaders.LoadOptions``) apply to dataset scenes."""
     if name.endswith(SCENE_SUFFIX):
         return Scene.load(name)
+    if _is_path(name):
+        from ex2_gym.scenes.loaders import LoadOptions, load_dataset_scene
+
+        return load_dataset_scene(name, format, LoadOptions(**dict(options)))[0]
     path = _cache_path(name)
     if path.exists():
         return Scene.load(path)

@@ -92,4 +92,4 @@ class Simulator:
         return self.renderer.instance_category
 
     def render(self) -> Frame:
-        return self.renderer.render(self.x, self.y, self.agent.camera_height, self.yaw)
+        return self.renderer.render(self.x, self.y, self.navmap.floor_z + self.agent.camera_height, self.yaw)

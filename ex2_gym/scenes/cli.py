@@ -1,0 +1,162 @@
+"""``ex2-scene``: inspect, preview and draw episodes on any scene: a procedural house, an
+``.ex2scene`` file, or a dataset scene (Matterport3D, HM3D, Replica, ScanNet, ProcTHOR, OBJ,
+glTF; see ``ex2_gym.scenes.loaders``).
+
+    ex2-scene info PATH                 what was loaded: format, triangles, instances per
+                                        category, rooms, navigable m², labels mapped to misc
+    ex2-scene preview PATH -o out.png   RGB, depth and semantic views and a labelled map
+    ex2-scene episodes PATH... -o set.json --per-scene 8
+                                        an episode set for ``ex2-bench --split set.json``
+
+PATH may be a folder of many scenes for ``episodes`` (every scene found below it).
+Exit status 2 on bad input, with a message naming the file and the fix.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from ex2_gym.scenes.scene import Scene, SceneFileError
+
+
+def _options(args: argparse.Namespace) -> dict[str, Any]:
+    out = {"mapping": args.mapping, "up": args.up, "floor_z": args.floor_z, "assets": args.assets,
+           "label_table": args.label_table}
+    return {k: v for k, v in out.items() if v is not None}
+
+
+def _load(spec: str, args: argparse.Namespace) -> tuple[Scene, dict[str, Any]]:
+    """The scene and what its loader reported (``format``, ``files``, ``misc_labels`` ...)."""
+    from ex2_gym.scenes import _is_path, load_scene
+    from ex2_gym.scenes.loaders import LoadOptions, load_dataset_scene
+
+    if spec.endswith(".ex2scene") or not _is_path(spec):
+        scene = load_scene(spec)
+        return scene, {"format": scene.source, "files": [spec], "misc_labels": {}, "unlabeled_faces": 0, "notes": []}
+    scene, report = load_dataset_scene(spec, args.format, LoadOptions(**_options(args)))
+    return scene, report.to_json()
+
+
+def describe(scene: Scene, report: dict[str, Any]) -> dict[str, Any]:
+    """The facts ``ex2-scene info`` prints, as a JSON-ready dict."""
+    import numpy as np
+
+    bbox_lo, bbox_hi = scene.vertices.min(axis=0), scene.vertices.max(axis=0)
+    return {
+        "name": scene.name, "format": report["format"], "files": report["files"],
+        "vertices": int(len(scene.vertices)), "triangles": int(len(scene.faces)),
+        "bounds_m": [[round(float(v), 3) for v in bbox_lo], [round(float(v), 3) for v in bbox_hi]],
+        "floor_z": round(scene.navmap.floor_z, 3),
+        "instances": len(scene.instances),
+        "instances_per_category": dict(sorted(scene.category_counts().items(), key=lambda kv: (-kv[1], kv[0]))),
+        "rooms": [{"id": r.id, "type": r.type, "area_m2": round(r.area, 2)} for r in scene.rooms],
+        "navigable_m2": round(scene.navigable_area, 2),
+        "void_faces": int(np.sum(scene.face_instance == 0)),
+        "misc_labels": dict(sorted(report["misc_labels"].items(), key=lambda kv: (-kv[1], kv[0]))),
+        "notes": report.get("notes", []),
+    }
+
+
+def _print_info(d: dict[str, Any]) -> None:
+    print(f"{d['name']}  ({d['format']})")
+    for f in d["files"]:
+        print(f"  file        {f}")
+    print(f"  mesh        {d['triangles']:,} triangles, {d['vertices']:,} vertices; bounds {d['bounds_m'][0]} .. "
+          f"{d['bounds_m'][1]} m; floor at z = {d['floor_z']} m")
+    print(f"  navigable   {d['navigable_m2']:.1f} m²")
+    print(f"  instances   {d['instances']} ({d['void_faces']:,} void faces)")
+    for cat, n in d["instances_per_category"].items():
+        print(f"    {cat:<18}{n:>5}")
+    print(f"  rooms       {len(d['rooms'])}")
+    for r in d["rooms"]:
+        print(f"    {r['id']:>3}  {r['type']:<18}{r['area_m2']:>8.1f} m²")
+    if d["misc_labels"]:
+        print(f"  mapped to misc ({sum(d['misc_labels'].values())} instances; add them to a --mapping file):")
+        for raw, n in d["misc_labels"].items():
+            print(f"    {raw!r:<30}{n:>5}")
+    else:
+        print("  mapped to misc: none")
+    for note in d["notes"]:
+        print(f"  note        {note}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="ex2-scene", description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--format", default=None, help="dataset format (default: detected from the file names)")
+    common.add_argument("--mapping", default=None, help="label mapping file: JSON {raw name: mpcat40} or CSV")
+    common.add_argument("--up", choices=("y", "z"), default=None, help="up axis of OBJ, Replica or Matterport files")
+    common.add_argument("--floor-z", type=float, default=None, help="floor height (default: detected)")
+    common.add_argument("--assets", default=None, help="ProcTHOR asset database (default: the bundled copy)")
+    common.add_argument("--label-table", default=None, help="ScanNet's scannetv2-labels.combined.tsv")
+    p_info = sub.add_parser("info", parents=[common], help="print what a scene holds")
+    p_info.add_argument("scene")
+    p_info.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p_prev = sub.add_parser("preview", parents=[common], help="write a preview picture")
+    p_prev.add_argument("scene")
+    p_prev.add_argument("-o", "--out", type=Path, default=Path("preview.png"))
+    p_prev.add_argument("--size", type=int, default=256, help="view resolution in pixels (16..2048)")
+    p_prev.add_argument("--steps", type=int, default=0, help="random actions to run first (0: best view)")
+    p_prev.add_argument("--seed", type=int, default=0)
+    p_eps = sub.add_parser("episodes", parents=[common], help="draw an episode set for ex2-bench")
+    p_eps.add_argument("scenes", nargs="+", help="scene files or folders (every scene below a folder)")
+    p_eps.add_argument("-o", "--out", type=Path, required=True, help="episode set file to write (.json)")
+    p_eps.add_argument("--per-scene", type=int, default=8)
+    p_eps.add_argument("--seed", type=int, default=0)
+    p_eps.add_argument("--steps", type=int, default=1000, help="episode length")
+    p_eps.add_argument("--name", default=None, help="set name (default: the file stem)")
+    args = parser.parse_args(argv)
+
+    def fail(msg: str) -> int:
+        print(f"ex2-scene: error: {msg}", file=sys.stderr)
+        return 2
+
+    try:
+        if args.command == "info":
+            scene, report = _load(args.scene, args)
+            d = describe(scene, report)
+            print(json.dumps(d, indent=1)) if args.json else _print_info(d)
+        elif args.command == "preview":
+            if args.steps < 0 or not 16 <= args.size <= 2048:
+                return fail("--steps must be >= 0 and --size within 16..2048")
+            from ex2_gym.preview import write_preview
+
+            scene, _ = _load(args.scene, args)
+            print(f"wrote {write_preview(scene, args.out, args.size, args.steps, args.seed)}")
+        else:
+            return _episodes(args, fail)
+    except (SceneFileError, ValueError, OSError) as exc:
+        return fail(str(exc))
+    return 0
+
+
+def _episodes(args: argparse.Namespace, fail: Any) -> int:
+    from ex2_gym.bench.episodes import draw_scene_episodes
+    from ex2_gym.scenes import resolve_scene_names
+
+    if args.per_scene < 1 or args.steps < 1:
+        return fail("--per-scene and --steps must be at least 1")
+    if args.out.exists():
+        return fail(f"{args.out} exists; an episode set is never overwritten (pass another -o)")
+    names = [n for s in args.scenes for n in resolve_scene_names(s, args.format)]
+    names = [str(Path(n).resolve()) if Path(n.rpartition("#")[0] or n).exists() and "#" not in n
+             else n for n in names]
+    doc = draw_scene_episodes(args.name or args.out.stem, names, args.per_scene, args.seed, args.steps,
+                              format=args.format, scene_options=_options(args))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.out.with_name(args.out.name + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    tmp.replace(args.out)
+    print(f"wrote {args.out}: {len(doc['episodes'])} episodes in {len(names)} scenes, "
+          f"checksum {doc['checksum'][:12]}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,151 @@
+"""HM3D-Semantics v0.2 (Yadav et al., CVPR 2023) scenes.
+
+``<id>.semantic.glb`` is a textured mesh whose texture is painted with one flat colour per
+object instance; ``<id>.semantic.txt`` lists the instances: a header line
+``HM3D Semantic Annotations``, then one CSV line per instance, ``id,HEX,"name",region``
+(``HEX`` = the instance colour as 6 hex digits, ``region`` = room index). Each triangle's
+instance is the colour of the texel nearest to the centroid of its UV triangle (OpenGL's
+nearest-texel rule, so flat-painted faces read their exact colour); a colour that no line
+lists makes the face void, counted in the report. Raw names map to mpcat40 by the rules of
+``ex2_gym.scenes.labels``; names that fall through to ``misc`` are counted in the report.
+
+glTF is Y-up, so vertices are rotated to Z up. HM3D names regions but gives them no type or
+outline: each region becomes a room of type ``region`` whose footprint is the bounding box of
+its instances' faces. The semantic mesh carries no appearance, so surfaces get a colour per
+category.
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ex2_gym.scenes.labels import LabelMap
+from ex2_gym.scenes.loaders.common import (
+    LabelledMesh,
+    LoadReport,
+    RawInstance,
+    SceneLoadError,
+    assemble_scene,
+    require,
+    y_up_to_z_up,
+)
+from ex2_gym.scenes.scene import Room, Scene
+
+HEADER = "HM3D Semantic Annotations"
+_HEX = re.compile(r"^[0-9A-Fa-f]{6}$")
+
+
+def parse_semantic_txt(path: Path, labels: LabelMap) -> tuple[dict[int, int], list[RawInstance]]:
+    """``(colour as 0xRRGGBB -> index into the table, table)`` of an HM3D ``.semantic.txt``."""
+    require(path, "companion .semantic.txt", f"{path.name} beside the .semantic.glb (HM3D-Semantics v0.2)")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise SceneLoadError(f"{path}: not UTF-8 text; expected HM3D's semantic annotation file") from None
+    lines = text.splitlines()
+    if not lines or lines[0].strip() != HEADER:
+        raise SceneLoadError(f"{path}: wrong header {lines[0][:40] if lines else ''!r}; expected {HEADER!r}")
+    colours: dict[int, int] = {}
+    table: list[RawInstance] = []
+    for n, row in enumerate(csv.reader(lines[1:]), 2):
+        if not row:
+            continue
+        if len(row) != 4 or not _HEX.match(row[1].strip()):
+            raise SceneLoadError(f"{path}, line {n}: {','.join(row)[:60]!r}; expected id,HEX,\"name\",region")
+        try:
+            region = int(row[3])
+            int(row[0])
+        except ValueError:
+            raise SceneLoadError(f"{path}, line {n}: id and region must be integers, got {row[0]!r}, "
+                                 f"{row[3]!r}") from None
+        colour = int(row[1].strip(), 16)
+        if colour in colours:
+            raise SceneLoadError(f"{path}, line {n}: colour {row[1]} is used by two instances")
+        colours[colour] = len(table)
+        table.append(RawInstance(labels.category(row[2]), row[2], region))
+    return colours, table
+
+
+def _texture(geometry: Any) -> np.ndarray | None:
+    visual = getattr(geometry, "visual", None)
+    material = getattr(visual, "material", None)
+    image = getattr(material, "baseColorTexture", None) or getattr(material, "image", None)
+    if image is None or getattr(visual, "uv", None) is None:
+        return None
+    return np.asarray(image.convert("RGB"))
+
+
+def sample_face_colours(uv: np.ndarray, faces: np.ndarray, image: np.ndarray) -> np.ndarray:
+    """``0xRRGGBB`` of the texel nearest the UV centroid of each face (trimesh's UV convention:
+    origin at the bottom left; texel ``i`` covers ``[i, i + 1) / size``)."""
+    h, w = image.shape[:2]
+    c = uv[faces].mean(axis=1)
+    col = np.floor(c[:, 0] * w).astype(np.int64) % w
+    row = np.floor((1.0 - c[:, 1]) * h).astype(np.int64) % h
+    px = image[row, col].astype(np.int64)
+    return (px[:, 0] << 16) | (px[:, 1] << 8) | px[:, 2]
+
+
+def load_hm3d(path: Path, *, labels: LabelMap | None = None, floor_z: float | None = None
+              ) -> tuple[Scene, LoadReport]:
+    """Load ``<id>.semantic.glb`` and the ``<id>.semantic.txt`` beside it."""
+    import trimesh
+
+    labels = labels or LabelMap()
+    scene_id = path.name[: -len(".semantic.glb")]
+    txt = path.with_name(f"{scene_id}.semantic.txt")
+    colours, table = parse_semantic_txt(txt, labels)
+    require(path, "HM3D semantic mesh", "<id>.semantic.glb")
+    try:
+        tm = trimesh.load(str(path), force="scene")
+    except Exception as exc:  # trimesh raises many types for a broken GLB
+        raise SceneLoadError(f"{path}: cannot read the GLB ({type(exc).__name__}: {exc}); expected HM3D's "
+                             "<id>.semantic.glb") from None
+    verts, faces, inst = [], [], []
+    count = 0
+    untextured = 0
+    for node in tm.graph.nodes_geometry:
+        transform, geom_name = tm.graph[node]
+        geom = tm.geometry[geom_name]
+        if not hasattr(geom, "faces") or len(geom.faces) == 0:
+            continue
+        image = _texture(geom)
+        f = np.asarray(geom.faces, dtype=np.int64)
+        if image is None:
+            untextured += len(f)
+            ids = np.zeros(len(f), dtype=np.int64)
+        else:
+            hexes = sample_face_colours(np.asarray(geom.visual.uv, dtype=np.float64), f, image)
+            uniq, invm = np.unique(hexes, return_inverse=True)
+            ids = np.asarray([colours.get(int(h), -1) + 1 for h in uniq], dtype=np.int64)[invm]
+        v = trimesh.transform_points(np.asarray(geom.vertices, dtype=np.float64), transform)
+        verts.append(v)
+        faces.append(f + count)
+        inst.append(ids)
+        count += len(v)
+    if not faces:
+        raise SceneLoadError(f"{path}: empty mesh (no triangles); expected HM3D's semantic mesh")
+    vertices = y_up_to_z_up(np.concatenate(verts))
+    tris = np.concatenate(faces)
+    face_instance = np.concatenate(inst)
+    report = LoadReport("hm3d", files=[str(path), str(txt)], misc_labels=labels.misc,
+                        unlabeled_faces=int((face_instance == 0).sum()))
+    if untextured:
+        report.notes.append(f"{untextured} faces have no texture and are void")
+    rooms = []
+    regions = sorted({t.room for t in table if t.room >= 0})
+    tri_xy = vertices[tris][:, :, :2]
+    for r in regions:
+        members = [i + 1 for i, t in enumerate(table) if t.room == r]
+        sel = np.isin(face_instance, members)
+        if not sel.any():
+            continue
+        lo, hi = tri_xy[sel].reshape(-1, 2).min(axis=0), tri_xy[sel].reshape(-1, 2).max(axis=0)
+        rooms.append(Room(r, "region", ((lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1]))))
+    mesh = LabelledMesh(vertices, tris, face_instance, table, rooms=rooms)
+    return assemble_scene(mesh, name=scene_id, source="hm3d", where=str(path), floor_z=floor_z), report
