@@ -164,6 +164,8 @@ def read_ply(path: Path, *, face_properties: Sequence[str] = (),
         polygons: Sequence[np.ndarray] | np.ndarray
         if raw.dtype != object:
             polygons = np.asarray(raw, dtype=np.int64)
+        elif len(raw) and len({len(p) for p in raw}) == 1:
+            polygons = np.vstack(raw).astype(np.int64)
         else:
             polygons = [np.asarray(p, dtype=np.int64) for p in raw]
         fdata = {p: np.asarray(face[p]).astype(np.int64) for p in face_properties}
@@ -182,16 +184,20 @@ def vertex_rgb(ply: PlyMesh) -> np.ndarray | None:
 
 
 def detect_floor_z(vertices: np.ndarray, faces: np.ndarray) -> float | None:
-    """Height of the floor: among horizontal faces (|n_z| > 0.9), the lowest 2 cm height bin that
-    holds at least half the area of the largest one (the floor, not a table top; the lowest level
-    of a multi-storey house, not its ceiling), refined to the area-weighted mean height in it."""
+    """Height of the floor: among upward-facing faces (n_z > 0.9; the underside of a floor slab
+    and ceilings face down), the lowest 2 cm height bin that holds at least half the area of the
+    largest one (the floor, not a table top; the lowest level of a multi-storey house), refined to
+    the area-weighted mean height in it. A mesh with no upward face (inverted winding) is judged
+    by |n_z| instead."""
     v = vertices.astype(np.float64)
     tri = v[faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = np.linalg.norm(cross, axis=1) / 2.0
     with np.errstate(invalid="ignore", divide="ignore"):
-        nz = np.abs(cross[:, 2]) / (2.0 * area)
+        nz = cross[:, 2] / (2.0 * area)
     flat = (area > 0) & (nz > 0.9)
+    if not flat.any():
+        flat = (area > 0) & (np.abs(nz) > 0.9)
     if not flat.any():
         return None
     z = tri[flat, :, 2].mean(axis=1)

@@ -17,6 +17,8 @@ rules of ``ex2_gym.scenes.labels`` (synonyms such as ``couch -> sofa``, ``lamp -
 
 from __future__ import annotations
 
+import json
+import struct
 from pathlib import Path
 from typing import Any
 
@@ -130,6 +132,21 @@ def _object_nodes(graph: Any, nodes: list[str]) -> dict[str, str]:
     return {n: p[min(common, len(p) - 1)] for n, p in paths.items()}
 
 
+def _node_order(path: Path) -> dict[str, int]:
+    """Node name -> index in the file's ``nodes`` array, so that instances keep the file's order
+    (trimesh's graph does not); empty when the JSON cannot be read."""
+    try:
+        data = path.read_bytes()
+        if data[:4] == b"glTF":
+            length = struct.unpack_from("<I", data, 12)[0]
+            doc = json.loads(data[20:20 + length])
+        else:
+            doc = json.loads(data)
+        return {str(n.get("name", "")): i for i, n in enumerate(doc.get("nodes", []))}
+    except (OSError, ValueError, struct.error, AttributeError, TypeError):
+        return {}
+
+
 def _geometry_rgb(geom: Any) -> np.ndarray | None:
     try:
         visual = geom.visual
@@ -158,6 +175,8 @@ def read_gltf(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]
     nodes = [n for n in tm.graph.nodes_geometry if len(getattr(tm.geometry[tm.graph[n][1]], "faces", ())) > 0]
     if not nodes:
         raise SceneLoadError(f"{path}: empty mesh (no node with triangles); expected named mesh nodes")
+    order = _node_order(path)
+    nodes.sort(key=lambda n: (order.get(n, len(order)), n))
     owner = _object_nodes(tm.graph, nodes)
     names: list[str] = []
     index: dict[str, int] = {}

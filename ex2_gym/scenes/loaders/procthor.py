@@ -253,12 +253,13 @@ class _Builder:
         rotate and move its centre to ``centre``."""
         sub = MeshBuilder()
         ctx = fu.Ctx(sub, self.rng, lambda _c, _r: inst)
-        w, d, h = (max(s, 0.01) for s in size)
-        model(ctx, Frame(0.0, 0.0), w, d, h)
+        # models assume plausible sizes (a 4 cm frame inside a 2 cm pencil would invert): build at
+        # 10 cm or more, then scale to the exact box
+        model(ctx, Frame(0.0, 0.0), *(max(s, 0.1) for s in size))
         v, f, _, fm, mats = sub.build()
         v = v.astype(np.float64)
         lo, hi = v.min(axis=0), v.max(axis=0)
-        scale = np.asarray([w, d, h]) / np.maximum(hi - lo, 1e-6)
+        scale = np.maximum(np.asarray(size, dtype=np.float64), 1e-4) / np.maximum(hi - lo, 1e-6)
         local = (v - (lo + hi) / 2) * scale
         world = local @ rotation.T + centre
         remap = np.asarray([self.mesh.material(tuple(m[:3]), Pattern(*(float(x) for x in m[3:]))) for m in mats])
