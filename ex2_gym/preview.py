@@ -49,7 +49,7 @@ def topdown_semantic(scene: Scene, cell: float = 0.03) -> tuple[np.ndarray, tupl
     ceiling = {i.id for i in scene.instances if i.category_name == "ceiling"}
     top = float(min((scene.vertices[scene.faces[scene.face_instance == i]][..., 2].min()
                      for i in ceiling), default=scene.vertices[:, 2].max()))
-    top = min(top - 0.01, 2.25)  # below ceiling beams and lamps' shades
+    top = min(top - 0.01, scene.navmap.floor_z + 2.25)  # below ceiling beams and lamps' shades
     rays = np.zeros((gx.size, 6), dtype=np.float32)
     rays[:, 0], rays[:, 1], rays[:, 2], rays[:, 5] = gx.ravel(), gy.ravel(), top, -1.0
     out = rc.cast_rays(o3d.core.Tensor(rays))
@@ -110,8 +110,9 @@ def write_preview(scene: Scene, out: Path, size: int = 256, steps: int = 0, seed
     centroids: dict[int, np.ndarray] = {}
     tri_centres = scene.vertices[scene.faces].mean(axis=1)
     for inst in scene.instances:
-        if inst.category_name in CONTEXTUAL_CATEGORIES or inst.category_name in ("lighting", "beam"):
-            continue
+        if inst.category_name in CONTEXTUAL_CATEGORIES or inst.category_name in (
+                "lighting", "beam", "objects", "misc", "unlabeled"):
+            continue  # small things would bury the furniture's labels
         centroids[inst.id] = tri_centres[scene.face_instance == inst.id][:, :2].mean(0)
     for iid, (x, y) in centroids.items():
         name = scene.instances[iid - 1].category_name

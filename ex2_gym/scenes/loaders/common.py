@@ -139,8 +139,15 @@ def read_ply(path: Path, *, face_properties: Sequence[str] = (),
     with path.open("rb") as fh:
         if fh.read(4) not in (b"ply\n", b"ply\r"):
             raise SceneLoadError(f"{path}: wrong PLY header: the file must start with the line 'ply'")
+    ply = None
+    for k in (3, 4):  # fast path: plyfile reads fixed-length lists in one block (and checks them)
+        try:
+            ply = PlyData.read(str(path), known_list_len={"face": {"vertex_indices": k, "vertex_index": k}})
+            break
+        except Exception:  # any failure falls back to the checked generic read below
+            continue
     try:
-        ply = PlyData.read(str(path))
+        ply = ply or PlyData.read(str(path))
     except (PlyParseError, ValueError, IndexError, TypeError, EOFError, OSError, UnicodeDecodeError,
             KeyError, AttributeError) as exc:
         raise SceneLoadError(f"{path}: wrong or truncated PLY file ({type(exc).__name__}: {exc}); "
