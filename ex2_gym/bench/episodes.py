@@ -9,9 +9,8 @@ File ``benchmark/episodes/<name>.json`` (``"format": "ex2-episode-set"``, ``"ver
 ``start`` is metres and radians; ``seed`` seeds the agent's ``reset``. Sets drawn on dataset
 scenes (``ex2-scene episodes``) have ``"generator": "datasets-v<loader version>"`` and record
 ``scene_format`` and ``scene_options`` (how the scenes were loaded); their ``scene`` fields are
-the scenes' paths. The checksum is the
-SHA-256 of the canonical JSON (sorted keys, no spaces) of the ``episodes`` list, so an edited
-set is refused.
+the scenes' paths. The checksum is the SHA-256 of the canonical JSON (sorted keys, no spaces)
+of the ``episodes`` list, so an edited set is refused.
 """
 
 from __future__ import annotations
@@ -70,8 +69,8 @@ def draw_scene_episodes(name: str, scenes: Sequence[str], per_scene: int, seed: 
     """Draw ``per_scene`` start poses in each of ``scenes`` (procedural houses or dataset scenes),
     uniformly over each scene's largest navigable region, from ``seed``.
 
-    Dataset sets record ``format`` and ``scene_options`` so that ``ex2-bench`` loads the scenes
-    the same way; their scene names are the paths as given."""
+    Sets of dataset scenes record ``scene_format`` and ``scene_options`` so that ``ex2-bench``
+    loads the scenes the same way; their scene names are the paths as given."""
     from ex2_gym.scenes import load_scene
     from ex2_gym.scenes.loaders.common import LOADER_VERSION
     from ex2_gym.sim import Simulator
