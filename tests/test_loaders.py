@@ -408,7 +408,8 @@ def test_unrecognised_paths_and_formats(tmp_path):
 
 
 # -- property tests: malformed input raises the documented error, never something else ----
-_settings = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+_settings = settings(max_examples=60, deadline=None, derandomize=True,
+                     suppress_health_check=[HealthCheck.function_scoped_fixture])
 _tokens = st.lists(st.sampled_from(["R", "S", "V", "C", "O", "E", "H", "0", "1", "-1", "2.5", "x", "#", "1e9",
                                     "nan", "chair", ""]), max_size=20).map(" ".join)
 

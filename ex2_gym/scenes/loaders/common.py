@@ -179,7 +179,27 @@ def read_ply(path: Path, *, face_properties: Sequence[str] = (),
         vdata = {p: np.asarray(vert[p]) for p in vertex_properties if p in vprops}
     except (ValueError, TypeError) as exc:
         raise SceneLoadError(f"{path}: malformed PLY data ({exc})") from None
+    lo, hi = _index_range(polygons)
+    if lo < 0 or hi >= len(vertices):
+        raise SceneLoadError(f"{path}: face indices {lo}..{hi} fall outside the {len(vertices)} vertices "
+                             f"(expected 0..{len(vertices) - 1}); the file is truncated or corrupt")
     return PlyMesh(vertices, polygons, fdata, vdata)
+
+
+def _index_range(polygons: Sequence[np.ndarray] | np.ndarray) -> tuple[int, int]:
+    if isinstance(polygons, np.ndarray):
+        return (int(polygons.min()), int(polygons.max())) if polygons.size else (0, -1)
+    sizes = [p for p in polygons if p.size]
+    if not sizes:
+        return 0, -1
+    return min(int(p.min()) for p in sizes), max(int(p.max()) for p in sizes)
+
+
+def check_faces(faces: np.ndarray, n_vertices: int, where: str) -> None:
+    """:class:`SceneLoadError` when a face indexes a vertex outside ``0..n_vertices - 1``."""
+    if faces.size and (faces.min() < 0 or faces.max() >= n_vertices):
+        raise SceneLoadError(f"{where}: face indices {faces.min()}..{faces.max()} fall outside the "
+                             f"{n_vertices} vertices (expected 0..{n_vertices - 1}); the file is corrupt")
 
 
 def vertex_rgb(ply: PlyMesh) -> np.ndarray | None:

@@ -31,6 +31,7 @@ from ex2_gym.scenes.loaders.common import (
     RawInstance,
     SceneLoadError,
     assemble_scene,
+    check_faces,
     require,
     y_up_to_z_up,
 )
@@ -116,6 +117,7 @@ def load_hm3d(path: Path, *, labels: LabelMap | None = None, floor_z: float | No
             continue
         image = _texture(geom)
         f = np.asarray(geom.faces, dtype=np.int64)
+        check_faces(f, len(geom.vertices), f"{path} (mesh {geom_name!r})")
         if image is None:
             untextured += len(f)
             ids = np.zeros(len(f), dtype=np.int64)

@@ -32,6 +32,7 @@ from ex2_gym.scenes.loaders.common import (
     SceneLoadError,
     assemble_scene,
     category_rgb,
+    check_faces,
     triangulate_polygons,
     y_up_to_z_up,
 )
@@ -190,6 +191,7 @@ def read_gltf(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]
             names.append(o)
             index[o] = len(names)
         f = np.asarray(geom.faces, dtype=np.int64)
+        check_faces(f, len(geom.vertices), f"{path} (mesh {geom_name!r})")
         verts.append(trimesh.transform_points(np.asarray(geom.vertices, dtype=np.float64), transform))
         faces.append(f + count)
         obj.append(np.full(len(f), index[o], dtype=np.int64))

@@ -292,7 +292,7 @@ def load_procthor(path: Path, *, house: dict[str, Any] | None = None, name: str 
         _build_walls(b, house, room_index, where)
         for obj in house.get("objects", []):
             _build_object(b, obj, db, room_index, where, db_path)
-    except (KeyError, TypeError, ValueError, IndexError) as exc:
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
         if isinstance(exc, SceneLoadError):
             raise
         raise SceneLoadError(f"{where}: malformed house ({type(exc).__name__}: {exc}); expected ProcTHOR's "
