@@ -142,7 +142,6 @@ def write_matterport_raw(root: Path, house_id: str = "2azQ1b91cZZ") -> Path:
 
 
 def write_matterport_habitat(root: Path, house_id: str = "2azQ1b91cZZ") -> Path:
-    import trimesh
 
     d = root / house_id
     d.mkdir(parents=True)
@@ -150,8 +149,33 @@ def write_matterport_habitat(root: Path, house_id: str = "2azQ1b91cZZ") -> Path:
     PlyData([_vertex_element(v, _vertex_objects(v, tris, obj)),
              _face_element(tris, {"object_id": obj.astype("i4")})]).write(str(d / f"{house_id}_semantic.ply"))
     (d / f"{house_id}.house").write_text(house_text(house_id))
-    trimesh.Trimesh(v, tris, process=False).export(str(d / f"{house_id}.glb"))
+    write_textured_glb(d / f"{house_id}.glb", y_up=False)
     return d / f"{house_id}_semantic.ply"
+
+
+def write_textured_glb(path: Path, y_up: bool) -> Path:
+    """The house as a textured GLB painted with each object's ``rgb`` (a 4x4-texel block per
+    object), its quads split along the other diagonal than :func:`triangles` does, as the
+    appearance meshes of HM3D and Habitat's Matterport3D are triangulated apart from the
+    semantic ones."""
+    import trimesh
+    from PIL import Image
+
+    v, q, obj = quads()
+    tris = np.concatenate([q[:, [0, 1, 3]], q[:, [1, 2, 3]]])
+    tri_obj = np.concatenate([obj, obj])
+    img = np.zeros((16, 16, 3), dtype=np.uint8)
+    uv = np.zeros((len(v), 2))
+    vobj = _vertex_objects(v, tris, tri_obj)
+    for k, o in enumerate(OBJECTS):
+        r, c = divmod(k, 4)
+        img[r * 4:(r + 1) * 4, c * 4:(c + 1) * 4] = o.rgb
+        uv[vobj == k] = ((c * 4 + 2) / 16, 1.0 - (r * 4 + 2) / 16)
+    material = trimesh.visual.material.PBRMaterial(baseColorTexture=Image.fromarray(img))
+    mesh = trimesh.Trimesh(z_up_to_y_up(v) if y_up else v, tris, process=False,
+                           visual=trimesh.visual.TextureVisuals(uv=uv, material=material))
+    mesh.export(str(path))
+    return path
 
 
 # -- Replica ------------------------------------------------------------------------------
@@ -212,9 +236,10 @@ HM3D_NAMES = ("floor", "wall", "partition wall", "chair", "couch", "zorblax tabl
 HM3D_COLOURS = ("9D7D2A", "3B1C7E", "00FF88", "D94C0A", "1F77B4", "FFFFFF")
 
 
-def write_hm3d(root: Path, scene_id: str = "TEEsavR23oF", extra_unknown: bool = True) -> Path:
+def write_hm3d(root: Path, scene_id: str = "TEEsavR23oF", extra_unknown: bool = True, textured: bool = True) -> Path:
     """A ``.semantic.glb`` painted with instance colours (a 4x4-texel block per instance in an
-    8x8 texture) and its ``.semantic.txt``; the last listed instance has a name of no category."""
+    16x16 texture), its ``.semantic.txt`` (the last listed instance has a name of no category)
+    and, when ``textured``, the appearance mesh ``<id>.glb``."""
     import trimesh
     from PIL import Image
 
@@ -239,6 +264,8 @@ def write_hm3d(root: Path, scene_id: str = "TEEsavR23oF", extra_unknown: bool = 
     if extra_unknown:
         lines.append('7,ABCDEF,"blorpt",1')  # listed, but no face has its colour
     (d / f"{scene_id}.semantic.txt").write_text("\n".join(lines) + "\n")
+    if textured:
+        write_textured_glb(d / f"{scene_id}.glb", y_up=True)
     return d / f"{scene_id}.semantic.glb"
 
 

@@ -76,6 +76,24 @@ def test_each_format_loads_instances_categories_rooms_and_axes_exactly(tmp_path,
     assert scene.navigable_area > 10.0
 
 
+@pytest.mark.parametrize("fmt", ["matterport-habitat", "hm3d"])
+def test_appearance_comes_from_the_textured_glb_beside_the_semantic_mesh(tmp_path, fmt):
+    scene, report = load_dataset_scene(WRITERS[fmt](tmp_path), cache=False)
+    assert any(f.endswith(".glb") and "semantic" not in f for f in report.files)
+    for k, o in enumerate(sf.OBJECTS):
+        rgb = scene.materials[scene.face_material[scene.face_instance == k + 1]][:, :3]
+        right = np.abs(rgb - np.asarray(o.rgb) / 255.0).max(axis=1) <= 1 / 62
+        # a box's bottom face lies on the floor's top face: both are nearest, either colour is right
+        assert right.mean() >= 0.9, o.label
+
+
+def test_without_the_textured_glb_surfaces_get_a_colour_per_category(tmp_path):
+    scene, report = load_dataset_scene(sf.write_hm3d(tmp_path, textured=False), cache=False)
+    assert any("colour per category" in n for n in report.notes)
+    chair = scene.materials[scene.face_material[scene.face_instance == 4]][:, :3]
+    assert len(np.unique(chair, axis=0)) == 1
+
+
 def test_vertex_colours_become_the_appearance(tmp_path):
     scene, _ = load_dataset_scene(sf.write_scannet(tmp_path), cache=False)
     chair = next(i for i in scene.instances if i.category_name == "chair")

@@ -4,8 +4,8 @@
 format                 what to point at (a file, or the folder holding it)
 =====================  ======================================================================
 ``matterport``         ``<id>/house_segmentations/<id>.ply`` (+ ``<id>.house`` beside it)
-``matterport-habitat`` ``<id>/<id>_semantic.ply`` (+ ``<id>.house``, ``<id>.glb``)
-``hm3d``               ``<id>.semantic.glb`` (+ ``<id>.semantic.txt``)
+``matterport-habitat`` ``<id>/<id>_semantic.ply`` (+ ``<id>.house``, ``<id>.glb`` if present)
+``hm3d``               ``<id>.semantic.glb`` (+ ``<id>.semantic.txt``, ``<id>.glb`` if present)
 ``replica``            ``<scene>/habitat/mesh_semantic.ply`` (+ ``info_semantic.json``)
 ``scannet``            ``<scan>/<scan>_vh_clean_2.ply`` (+ segs, aggregation, optional labels)
 ``procthor``           a house ``.json``, or ProcTHOR-10K's ``.jsonl[.gz]`` with ``#<index>``
@@ -180,9 +180,9 @@ def _companions(fmt: str, main: Path) -> list[Path]:
     if fmt == "matterport":
         return [main.with_suffix(".house")]
     if fmt == "matterport-habitat":
-        return [main.with_name(n[: -len("_semantic.ply")] + ".house")]
+        return [main.with_name(n[: -len("_semantic.ply")] + s) for s in (".house", ".glb")]
     if fmt == "hm3d":
-        return [main.with_name(n[: -len(".glb")] + ".txt")]
+        return [main.with_name(n[: -len(".semantic.glb")] + s) for s in (".semantic.txt", ".glb")]
     if fmt == "replica":
         return [main.with_name("info_semantic.json")]
     if fmt == "scannet":

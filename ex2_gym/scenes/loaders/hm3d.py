@@ -11,8 +11,10 @@ lists makes the face void, counted in the report. Raw names map to mpcat40 by th
 
 glTF is Y-up, so vertices are rotated to Z up. HM3D names regions but gives them no type or
 outline: each region becomes a room of type ``region`` whose footprint is the bounding box of
-its instances' faces. The semantic mesh carries no appearance, so surfaces get a colour per
-category.
+its instances' faces. The semantic mesh carries no appearance: when the textured ``<id>.glb``
+lies beside it (HM3D's ``glb`` and ``semantic-annots`` archives extracted into one folder),
+each face takes the colour of the textured surface nearest to it
+(``ex2_gym.scenes.loaders.textures``); otherwise a colour per category.
 """
 
 from __future__ import annotations
@@ -20,7 +22,6 @@ from __future__ import annotations
 import csv
 import re
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -31,10 +32,10 @@ from ex2_gym.scenes.loaders.common import (
     RawInstance,
     SceneLoadError,
     assemble_scene,
-    check_faces,
     require,
     y_up_to_z_up,
 )
+from ex2_gym.scenes.loaders.textures import read_textured_parts, surface_colours, texels
 from ex2_gym.scenes.scene import Room, Scene
 
 HEADER = "HM3D Semantic Annotations"
@@ -72,73 +73,50 @@ def parse_semantic_txt(path: Path, labels: LabelMap) -> tuple[dict[int, int], li
     return colours, table
 
 
-def _texture(geometry: Any) -> np.ndarray | None:
-    visual = getattr(geometry, "visual", None)
-    material = getattr(visual, "material", None)
-    image = getattr(material, "baseColorTexture", None) or getattr(material, "image", None)
-    if image is None or getattr(visual, "uv", None) is None:
-        return None
-    return np.asarray(image.convert("RGB"))
-
-
-def sample_face_colours(uv: np.ndarray, faces: np.ndarray, image: np.ndarray) -> np.ndarray:
-    """``0xRRGGBB`` of the texel nearest the UV centroid of each face (trimesh's UV convention:
-    origin at the bottom left; texel ``i`` covers ``[i, i + 1) / size``)."""
-    h, w = image.shape[:2]
-    c = uv[faces].mean(axis=1)
-    col = np.floor(c[:, 0] * w).astype(np.int64) % w
-    row = np.floor((1.0 - c[:, 1]) * h).astype(np.int64) % h
-    px = image[row, col].astype(np.int64)
+def face_colour_keys(uv: np.ndarray, faces: np.ndarray, image: np.ndarray) -> np.ndarray:
+    """``0xRRGGBB`` of the texel nearest the UV centroid of each face."""
+    px = texels(uv[faces].mean(axis=1), image).astype(np.int64)
     return (px[:, 0] << 16) | (px[:, 1] << 8) | px[:, 2]
 
 
 def load_hm3d(path: Path, *, labels: LabelMap | None = None, floor_z: float | None = None
               ) -> tuple[Scene, LoadReport]:
     """Load ``<id>.semantic.glb`` and the ``<id>.semantic.txt`` beside it."""
-    import trimesh
-
     labels = labels or LabelMap()
     scene_id = path.name[: -len(".semantic.glb")]
     txt = path.with_name(f"{scene_id}.semantic.txt")
     colours, table = parse_semantic_txt(txt, labels)
-    require(path, "HM3D semantic mesh", "<id>.semantic.glb")
-    try:
-        tm = trimesh.load(str(path), force="scene")
-    except Exception as exc:  # trimesh raises many types for a broken GLB
-        raise SceneLoadError(f"{path}: cannot read the GLB ({type(exc).__name__}: {exc}); expected HM3D's "
-                             "<id>.semantic.glb") from None
+    parts = read_textured_parts(path, "HM3D's <id>.semantic.glb")
     verts, faces, inst = [], [], []
     count = 0
     untextured = 0
-    for node in tm.graph.nodes_geometry:
-        transform, geom_name = tm.graph[node]
-        geom = tm.geometry[geom_name]
-        if not hasattr(geom, "faces") or len(geom.faces) == 0:
-            continue
-        image = _texture(geom)
-        f = np.asarray(geom.faces, dtype=np.int64)
-        check_faces(f, len(geom.vertices), f"{path} (mesh {geom_name!r})")
-        if image is None:
-            untextured += len(f)
-            ids = np.zeros(len(f), dtype=np.int64)
+    for part in parts:
+        if part.image is None or part.uv is None:
+            untextured += len(part.faces)
+            ids = np.zeros(len(part.faces), dtype=np.int64)
         else:
-            hexes = sample_face_colours(np.asarray(geom.visual.uv, dtype=np.float64), f, image)
-            uniq, invm = np.unique(hexes, return_inverse=True)
-            ids = np.asarray([colours.get(int(h), -1) + 1 for h in uniq], dtype=np.int64)[invm]
-        v = trimesh.transform_points(np.asarray(geom.vertices, dtype=np.float64), transform)
-        verts.append(v)
-        faces.append(f + count)
+            keys = face_colour_keys(part.uv, part.faces, part.image)
+            uniq, inv = np.unique(keys, return_inverse=True)
+            ids = np.asarray([colours.get(int(k), -1) + 1 for k in uniq], dtype=np.int64)[inv]
+        verts.append(part.vertices)
+        faces.append(part.faces + count)
         inst.append(ids)
-        count += len(v)
-    if not faces:
-        raise SceneLoadError(f"{path}: empty mesh (no triangles); expected HM3D's semantic mesh")
-    vertices = y_up_to_z_up(np.concatenate(verts))
+        count += len(part.vertices)
+    raw_vertices = np.concatenate(verts)
     tris = np.concatenate(faces)
     face_instance = np.concatenate(inst)
     report = LoadReport("hm3d", files=[str(path), str(txt)], misc_labels=labels.misc,
                         unlabeled_faces=int((face_instance == 0).sum()))
     if untextured:
         report.notes.append(f"{untextured} faces have no texture and are void")
+    rgb = None
+    textured = path.with_name(f"{scene_id}.glb")
+    if textured.is_file():
+        rgb = surface_colours(raw_vertices[tris].mean(axis=1), read_textured_parts(textured, "HM3D's <id>.glb"))
+        report.files.append(str(textured))
+    else:
+        report.notes.append(f"no {textured.name} beside the semantic mesh: surfaces get a colour per category")
+    vertices = y_up_to_z_up(raw_vertices)
     rooms = []
     regions = sorted({t.room for t in table if t.room >= 0})
     tri_xy = vertices[tris][:, :, :2]
@@ -149,5 +127,5 @@ def load_hm3d(path: Path, *, labels: LabelMap | None = None, floor_z: float | No
             continue
         lo, hi = tri_xy[sel].reshape(-1, 2).min(axis=0), tri_xy[sel].reshape(-1, 2).max(axis=0)
         rooms.append(Room(r, "region", ((lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1]))))
-    mesh = LabelledMesh(vertices, tris, face_instance, table, rooms=rooms)
+    mesh = LabelledMesh(vertices, tris, face_instance, table, rooms=rooms, face_rgb=rgb)
     return assemble_scene(mesh, name=scene_id, source="hm3d", where=str(path), floor_z=floor_z), report

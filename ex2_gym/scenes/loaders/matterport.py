@@ -6,8 +6,9 @@
   ``object_index`` (``O`` line) -> the object's ``category_index`` (``C`` line) -> the ``C``
   line's ``mpcat40_index``. Faces whose ``material_id`` names no ``E`` line are void.
 - **Habitat**: ``<id>_semantic.ply`` (face ``object_id`` = the ``.house`` object index) beside
-  ``<id>.glb`` and ``<id>.house``. Geometry and labels come from the semantic PLY; its vertex
-  colours are object colours, not appearance, so surfaces get a colour per category.
+  ``<id>.glb`` and ``<id>.house``. Geometry and labels come from the semantic PLY; each face
+  takes the colour of the textured ``<id>.glb`` surface nearest to it
+  (``ex2_gym.scenes.loaders.textures``), or a colour per category when the GLB is absent.
 
 The ``.house`` file (``ASCII 1.1``; one record per line, fields separated by spaces, spaces in
 names written ``#``) also gives the rooms: ``R`` lines (region index, level, a one-letter type
@@ -35,6 +36,7 @@ from ex2_gym.scenes.loaders.common import (
     vertex_rgb,
     y_up_to_z_up,
 )
+from ex2_gym.scenes.loaders.textures import read_textured_parts, surface_colours
 from ex2_gym.scenes.scene import Room, Scene
 from ex2_gym.taxonomy import NUM_CATEGORIES
 
@@ -137,7 +139,13 @@ def load_matterport(path: Path, *, up: str = "z", floor_z: float | None = None) 
             raise SceneLoadError(f"{path}: face object_id {int(obj.max())} out of range; {house_path.name} "
                                  f"has objects 0..{len(house.objects) - 1}")
         face_instance = np.where(obj >= 0, obj + 1, 0)
+        glb = path.with_name(f"{house_id}.glb")
         rgb = None
+        if glb.is_file():  # the appearance, in the same frame, triangulated differently
+            rgb = surface_colours(ply.vertices[tris].mean(axis=1), read_textured_parts(glb, "Habitat's <id>.glb"))
+            report.files.append(str(glb))
+        else:
+            report.notes.append(f"no {glb.name} beside the semantic mesh: surfaces get a colour per category")
     else:
         ply = read_ply(path, face_properties=("material_id", "segment_id", "category_id"))
         tris, src = triangulate_polygons(ply.polygons)

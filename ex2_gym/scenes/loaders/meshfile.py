@@ -20,7 +20,6 @@ from __future__ import annotations
 import json
 import struct
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -32,10 +31,10 @@ from ex2_gym.scenes.loaders.common import (
     SceneLoadError,
     assemble_scene,
     category_rgb,
-    check_faces,
     triangulate_polygons,
     y_up_to_z_up,
 )
+from ex2_gym.scenes.loaders.textures import read_textured_parts, texels
 from ex2_gym.scenes.scene import Scene
 
 
@@ -116,21 +115,14 @@ def read_obj(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str],
     return v, tris, face_obj, names, rgb
 
 
-def _object_nodes(graph: Any, nodes: list[str]) -> dict[str, str]:
+def _object_nodes(lineages: dict[str, tuple[str, ...]]) -> dict[str, str]:
     """Each mesh node -> its object node (the first node below the wrappers shared by all)."""
-    parents = graph.transforms.parents
-    paths = {}
-    for node in nodes:
-        path = [node]
-        while path[-1] in parents:
-            path.append(parents[path[-1]])
-        paths[node] = path[::-1]  # root first
     common = 0
-    if len(paths) > 1:
-        first = next(iter(paths.values()))
-        while all(len(p) > common + 1 and p[common] == first[common] for p in paths.values()):
+    if len(lineages) > 1:
+        first = next(iter(lineages.values()))
+        while all(len(p) > common + 1 and p[common] == first[common] for p in lineages.values()):
             common += 1
-    return {n: p[min(common, len(p) - 1)] for n, p in paths.items()}
+    return {n: p[min(common, len(p) - 1)] for n, p in lineages.items()}
 
 
 def _node_order(path: Path) -> dict[str, int]:
@@ -148,56 +140,33 @@ def _node_order(path: Path) -> dict[str, int]:
         return {}
 
 
-def _geometry_rgb(geom: Any) -> np.ndarray | None:
-    try:
-        visual = geom.visual
-        if visual.kind == "vertex":
-            vc = np.asarray(visual.vertex_colors, dtype=np.float64)[:, :3] / 255.0
-            return vc[np.asarray(geom.faces)].mean(axis=1)
-        if visual.kind == "face":
-            return np.asarray(visual.face_colors, dtype=np.float64)[:, :3] / 255.0
-        main = getattr(getattr(visual, "material", None), "main_color", None)
-        if main is not None:
-            return np.tile(np.asarray(main, dtype=np.float64)[:3] / 255.0, (len(geom.faces), 1))
-    except (AttributeError, ValueError, IndexError, TypeError):
-        return None
-    return None
-
-
 def read_gltf(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str], np.ndarray | None]:
     """``(vertices Y-up, triangles, face object, object names, face rgb with NaN rows where a mesh
-    has no colour, or None when none has)``."""
-    import trimesh
-
-    try:
-        tm = trimesh.load(str(path), force="scene")
-    except Exception as exc:  # trimesh raises many types for a broken file
-        raise SceneLoadError(f"{path}: cannot read the glTF file ({type(exc).__name__}: {exc})") from None
-    nodes = [n for n in tm.graph.nodes_geometry if len(getattr(tm.geometry[tm.graph[n][1]], "faces", ())) > 0]
-    if not nodes:
-        raise SceneLoadError(f"{path}: empty mesh (no node with triangles); expected named mesh nodes")
+    has no colour, or None when none has)``; a textured mesh's face takes the texel at its UV
+    centroid."""
+    parts = read_textured_parts(path, "a glTF file with named mesh nodes")
     order = _node_order(path)
-    nodes.sort(key=lambda n: (order.get(n, len(order)), n))
-    owner = _object_nodes(tm.graph, nodes)
+    parts.sort(key=lambda p: (order.get(p.name, len(order)), p.name))
+    owner = _object_nodes({p.name: p.lineage for p in parts})
     names: list[str] = []
     index: dict[str, int] = {}
     verts, faces, obj, colours = [], [], [], []
     count = 0
-    for node in nodes:
-        transform, geom_name = tm.graph[node]
-        geom = tm.geometry[geom_name]
-        o = owner[node]
+    for part in parts:
+        o = owner[part.name]
         if o not in index:
             names.append(o)
             index[o] = len(names)
-        f = np.asarray(geom.faces, dtype=np.int64)
-        check_faces(f, len(geom.vertices), f"{path} (mesh {geom_name!r})")
-        verts.append(trimesh.transform_points(np.asarray(geom.vertices, dtype=np.float64), transform))
-        faces.append(f + count)
-        obj.append(np.full(len(f), index[o], dtype=np.int64))
-        rgb = _geometry_rgb(geom)
-        colours.append(rgb if rgb is not None else np.full((len(f), 3), np.nan))
-        count += len(verts[-1])
+        verts.append(part.vertices)
+        faces.append(part.faces + count)
+        obj.append(np.full(len(part.faces), index[o], dtype=np.int64))
+        if part.image is not None and part.uv is not None:
+            colours.append(texels(part.uv[part.faces].mean(axis=1), part.image) / 255.0)
+        elif part.face_rgb is not None:
+            colours.append(part.face_rgb)
+        else:
+            colours.append(np.full((len(part.faces), 3), np.nan))
+        count += len(part.vertices)
     face_rgb = np.concatenate(colours)
     return (np.concatenate(verts), np.concatenate(faces), np.concatenate(obj), names,
             None if np.isnan(face_rgb).all() else face_rgb)
