@@ -263,6 +263,16 @@ def test_episode_of_explore_explain_runs_on_the_procthor_house():
     explicit.close()
 
 
+def test_env_on_a_folder_of_scans_draws_scenes_from_the_collection(tmp_path):
+    sf.write_scannet(tmp_path / "a", scan="scene0001_00")
+    sf.write_scannet(tmp_path / "b", scan="scene0002_00")
+    env = gym.make("ExploreExplain-v0", scene=str(tmp_path), width=32, height=32)
+    assert len(env.unwrapped.scene_names) == 2
+    seen = {env.reset(seed=s)[1]["scene"] for s in range(8)}
+    assert seen == {"scene0001_00", "scene0002_00"}
+    env.close()
+
+
 # -- CLI ----------------------------------------------------------------------------------
 def test_ex2_scene_info_and_preview_on_the_procthor_house(tmp_path, capsys):
     from ex2_gym.scenes.cli import main
@@ -277,6 +287,13 @@ def test_ex2_scene_info_and_preview_on_the_procthor_house(tmp_path, capsys):
     png = tmp_path / "p.png"
     assert main(["preview", str(SAMPLE_HOUSE), "-o", str(png), "--size", "64"]) == 0
     assert png.stat().st_size > 20_000
+
+
+def test_ex2_scene_info_on_a_procedural_house(capsys):
+    from ex2_gym.scenes.cli import main
+
+    assert main(["info", "test/03"]) == 0
+    assert "test/03  (procedural-v1)" in capsys.readouterr().out
 
 
 def test_ex2_scene_info_lists_misc_labels(tmp_path, capsys):
