@@ -249,6 +249,7 @@ def test_episode_of_explore_explain_runs_on_the_procthor_house():
     env = gym.make("ExploreExplain-v0", scene=str(SAMPLE_HOUSE), width=64, height=64, sensors=("rgb", "depth",
                                                                                                "semantic"))
     obs, info = env.reset(seed=3)
+    env.action_space.seed(3)
     assert info["scene"] == "procthor_train_1"
     seen = set()
     for _ in range(60):
