@@ -45,7 +45,8 @@ def house_names(split: str) -> tuple[str, ...]:
 
 
 def _is_path(scene: str) -> bool:
-    return scene.endswith(SCENE_SUFFIX) or Path(scene.rpartition("#")[0] or scene).exists() or Path(scene).exists()
+    return (scene.endswith(SCENE_SUFFIX) or Path(scene).exists()
+            or ("#" in scene and Path(scene.rpartition("#")[0]).is_file()))
 
 
 def resolve_scene_names(scene: str, format: str | None = None) -> tuple[str, ...]:

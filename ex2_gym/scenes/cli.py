@@ -32,11 +32,11 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
 def _load(spec: str, args: argparse.Namespace) -> tuple[Scene, dict[str, Any]]:
     """The scene and what its loader reported (``format``, ``files``, ``misc_labels`` ...)."""
     from ex2_gym.scenes import _is_path, load_scene
-    from ex2_gym.scenes.loaders import LoadOptions, load_dataset_scene
+    from ex2_gym.scenes.loaders import LoadOptions, LoadReport, load_dataset_scene
 
     if spec.endswith(".ex2scene") or not _is_path(spec):
         scene = load_scene(spec)
-        return scene, {"format": scene.source, "files": [spec], "misc_labels": {}, "unlabeled_faces": 0, "notes": []}
+        return scene, LoadReport(scene.source, files=[spec]).to_json()
     scene, report = load_dataset_scene(spec, args.format, LoadOptions(**_options(args)))
     return scene, report.to_json()
 
@@ -145,8 +145,7 @@ def _episodes(args: argparse.Namespace, fail: Any) -> int:
     if args.out.exists():
         return fail(f"{args.out} exists; an episode set is never overwritten (pass another -o)")
     names = [n for s in args.scenes for n in resolve_scene_names(s, args.format)]
-    names = [str(Path(n).resolve()) if Path(n.rpartition("#")[0] or n).exists() and "#" not in n
-             else n for n in names]
+    names = [str(Path(n).resolve()) if "#" not in n and Path(n).exists() else n for n in names]
     doc = draw_scene_episodes(args.name or args.out.stem, names, args.per_scene, args.seed, args.steps,
                               format=args.format, scene_options=_options(args))
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -144,7 +144,9 @@ def detect_format(spec: str | os.PathLike[str], format: str | None = None) -> tu
 
 def find_scenes(root: str | os.PathLike[str], format: str | None = None) -> list[str]:
     """Every scene below ``root`` (recursively), as names :func:`load_dataset_scene` accepts;
-    a ProcTHOR ``.jsonl[.gz]`` expands to ``<file>#<index>`` per house."""
+    a ProcTHOR ``.jsonl[.gz]`` expands to ``<file>#<index>`` per house. Loose OBJ, glTF and
+    ProcTHOR JSON files are listed only when ``format`` names theirs (any ``.json`` or ``.glb``
+    could be one)."""
     root = Path(root)
     if root.is_file():
         fmt, main, index = detect_format(root, format)
@@ -162,7 +164,7 @@ def find_scenes(root: str | os.PathLike[str], format: str | None = None) -> list
         for name in sorted(_files):
             p = Path(folder) / name
             fmt = _format_of_file(p)
-            if fmt in ("obj", "gltf", "procthor") and format in (fmt,) and not name.endswith(".semantic.glb"):
+            if fmt in ("obj", "gltf", "procthor") and format == fmt:
                 out.extend(find_scenes(p, fmt))
     return out
 

@@ -21,8 +21,8 @@ import numpy as np
 
 from ex2_gym.scenes.geometry import PLASTER, Pattern
 from ex2_gym.scenes.navmap import build_navmap
-from ex2_gym.scenes.scene import Instance, Room, Scene, SceneFileError, largest_component
-from ex2_gym.taxonomy import CATEGORY_INDEX, MPCAT40
+from ex2_gym.scenes.scene import Instance, Room, Scene, SceneFileError
+from ex2_gym.taxonomy import MPCAT40
 
 #: Bumped whenever a loader's output changes, so that cached scenes are rebuilt.
 LOADER_VERSION = 1
@@ -76,7 +76,7 @@ class LabelledMesh:
     face_instance: np.ndarray
     instances: list[RawInstance]
     rooms: list[Room] = field(default_factory=list)
-    face_rgb: np.ndarray | None = None
+    face_rgb: np.ndarray | None = None  # NaN rows: no colour for that face
     pattern: Pattern = PLASTER
     #: a loader that builds its own appearance passes the material table and per-face indices
     face_material: np.ndarray | None = None
@@ -255,18 +255,22 @@ def category_rgb(category: int, instance: int) -> tuple[float, float, float]:
 
 def _materials(mesh: LabelledMesh, face_instance: np.ndarray, instances: list[RawInstance]
                ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-face colours quantised to 32 levels per channel, one material per colour; faces without
+    colour (no ``face_rgb``, or NaN rows in it) take their instance's :func:`category_rgb`."""
     p = mesh.pattern
     tex = [p.scale_u, p.scale_v, p.grain_freq, p.grain_warp, p.grain_amp, p.noise_amp, p.tile_size,
            p.grout_amp]
+    by_instance = np.asarray([(0.5, 0.5, 0.5)] + [category_rgb(inst.category, i + 1)
+                                                   for i, inst in enumerate(instances)])
     if mesh.face_rgb is not None:
-        rgb = np.clip(np.asarray(mesh.face_rgb, dtype=np.float64), 0.0, 1.0)
-        q = np.round(rgb * 31.0).astype(np.int64)  # 32 levels per channel
+        rgb = np.array(mesh.face_rgb, dtype=np.float64)
+        missing = np.isnan(rgb).any(axis=1)
+        rgb[missing] = by_instance[face_instance[missing]]
+        q = np.round(np.clip(rgb, 0.0, 1.0) * 31.0).astype(np.int64)
         keys, face_material = np.unique(q[:, 0] * 1024 + q[:, 1] * 32 + q[:, 2], return_inverse=True)
         base = np.stack([keys // 1024, (keys // 32) % 32, keys % 32], axis=1) / 31.0
     else:
-        base = np.asarray([(0.5, 0.5, 0.5)] + [category_rgb(inst.category, i + 1)
-                                                for i, inst in enumerate(instances)])
-        face_material = face_instance.astype(np.int64)
+        base, face_material = by_instance, face_instance.astype(np.int64)
     table = np.concatenate([base, np.tile(tex, (len(base), 1))], axis=1).astype(np.float32)
     return face_material.astype(np.int32), table
 
@@ -287,9 +291,7 @@ def assemble_scene(mesh: LabelledMesh, *, name: str, source: str, where: str,
         bad = int(np.flatnonzero(~np.isfinite(v).all(axis=1))[0])
         raise SceneLoadError(f"{where}: vertex {bad} has NaN or infinite coordinates; expected finite "
                              "coordinates in metres")
-    if f.min() < 0 or f.max() >= len(v):
-        raise SceneLoadError(f"{where}: face indices {f.min()}..{f.max()} fall outside the {len(v)} "
-                             f"vertices (expected 0..{len(v) - 1})")
+    check_faces(f, len(v), where)
     fi = np.asarray(mesh.face_instance, dtype=np.int64)
     if fi.shape != (len(f),):
         raise SceneLoadError(f"{where}: {len(fi)} face labels for {len(f)} triangles")
@@ -315,24 +317,18 @@ def assemble_scene(mesh: LabelledMesh, *, name: str, source: str, where: str,
             raise SceneLoadError(f"{where}: no navigable floor: the mesh has no horizontal surface; "
                                  "expected a floor (check the up axis: pass up='y' or up='z')")
     navmap = build_navmap(v.astype(np.float32), f, floor_z=floor_z)
-    area = float(largest_component(navmap.navigable()).sum() * navmap.cell**2)
-    if area <= 0.0:
+    scene = Scene(name=name, source=source, vertices=v.astype(np.float32), faces=f.astype(np.int32),
+                  face_instance=face_instance.astype(np.int32), face_material=face_material,
+                  materials=materials, instances=instances, rooms=tuple(mesh.rooms), navmap=navmap)
+    if scene.navigable_area <= 0.0:
         raise SceneLoadError(
             f"{where}: no navigable floor: no place at floor height z = {floor_z:.2f} m has "
             f"{navmap.body_radius} m of clearance around it and {navmap.body_height} m of free height "
             "above it; expected a floor under open space (check the up axis with up='y' or up='z', "
             "or pass floor_z)"
         )
-    scene = Scene(name=name, source=source, vertices=v.astype(np.float32), faces=f.astype(np.int32),
-                  face_instance=face_instance.astype(np.int32), face_material=face_material,
-                  materials=materials, instances=instances, rooms=tuple(mesh.rooms), navmap=navmap)
     scene.validate(where=where)
     return scene
-
-
-def category(name: str) -> int:
-    """The mpcat40 index of an exact mpcat40 name."""
-    return CATEGORY_INDEX[name]
 
 
 def require(path: Path, what: str, expected: str) -> Path:

@@ -35,7 +35,7 @@ from ex2_gym.scenes.loaders.common import (
     require,
     y_up_to_z_up,
 )
-from ex2_gym.scenes.loaders.textures import read_textured_parts, surface_colours, texels
+from ex2_gym.scenes.loaders.textures import face_texels, merge_parts, read_textured_parts, surface_colours
 from ex2_gym.scenes.scene import Room, Scene
 
 HEADER = "HM3D Semantic Annotations"
@@ -73,12 +73,6 @@ def parse_semantic_txt(path: Path, labels: LabelMap) -> tuple[dict[int, int], li
     return colours, table
 
 
-def face_colour_keys(uv: np.ndarray, faces: np.ndarray, image: np.ndarray) -> np.ndarray:
-    """``0xRRGGBB`` of the texel nearest the UV centroid of each face."""
-    px = texels(uv[faces].mean(axis=1), image).astype(np.int64)
-    return (px[:, 0] << 16) | (px[:, 1] << 8) | px[:, 2]
-
-
 def load_hm3d(path: Path, *, labels: LabelMap | None = None, floor_z: float | None = None
               ) -> tuple[Scene, LoadReport]:
     """Load ``<id>.semantic.glb`` and the ``<id>.semantic.txt`` beside it."""
@@ -87,23 +81,18 @@ def load_hm3d(path: Path, *, labels: LabelMap | None = None, floor_z: float | No
     txt = path.with_name(f"{scene_id}.semantic.txt")
     colours, table = parse_semantic_txt(txt, labels)
     parts = read_textured_parts(path, "HM3D's <id>.semantic.glb")
-    verts, faces, inst = [], [], []
-    count = 0
+    inst = []
     untextured = 0
     for part in parts:
-        if part.image is None or part.uv is None:
+        px = face_texels(part)
+        if px is None:
             untextured += len(part.faces)
-            ids = np.zeros(len(part.faces), dtype=np.int64)
-        else:
-            keys = face_colour_keys(part.uv, part.faces, part.image)
-            uniq, inv = np.unique(keys, return_inverse=True)
-            ids = np.asarray([colours.get(int(k), -1) + 1 for k in uniq], dtype=np.int64)[inv]
-        verts.append(part.vertices)
-        faces.append(part.faces + count)
-        inst.append(ids)
-        count += len(part.vertices)
-    raw_vertices = np.concatenate(verts)
-    tris = np.concatenate(faces)
+            inst.append(np.zeros(len(part.faces), dtype=np.int64))
+            continue
+        keys = (px[:, 0].astype(np.int64) << 16) | (px[:, 1].astype(np.int64) << 8) | px[:, 2]
+        uniq, inv = np.unique(keys, return_inverse=True)
+        inst.append(np.asarray([colours.get(int(k), -1) + 1 for k in uniq], dtype=np.int64)[inv])
+    raw_vertices, tris, _ = merge_parts(parts)
     face_instance = np.concatenate(inst)
     report = LoadReport("hm3d", files=[str(path), str(txt)], misc_labels=labels.misc,
                         unlabeled_faces=int((face_instance == 0).sum()))

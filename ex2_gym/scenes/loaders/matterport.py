@@ -24,6 +24,7 @@ from typing import Final
 
 import numpy as np
 
+from ex2_gym.scenes.labels import UNLABELED
 from ex2_gym.scenes.loaders.common import (
     LabelledMesh,
     LoadReport,
@@ -49,7 +50,6 @@ REGION_TYPES: Final[dict[str, str]] = {
     "z": "other_room", "B": "bar", "C": "classroom", "D": "dining_booth", "S": "spa", "Z": "junk",
     "-": "unlabeled",
 }
-UNLABELED: Final[int] = NUM_CATEGORIES - 1
 
 
 @dataclass

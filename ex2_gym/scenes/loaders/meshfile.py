@@ -30,11 +30,10 @@ from ex2_gym.scenes.loaders.common import (
     RawInstance,
     SceneLoadError,
     assemble_scene,
-    category_rgb,
     triangulate_polygons,
     y_up_to_z_up,
 )
-from ex2_gym.scenes.loaders.textures import read_textured_parts, texels
+from ex2_gym.scenes.loaders.textures import face_texels, merge_parts, read_textured_parts
 from ex2_gym.scenes.scene import Scene
 
 
@@ -148,28 +147,20 @@ def read_gltf(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]
     order = _node_order(path)
     parts.sort(key=lambda p: (order.get(p.name, len(order)), p.name))
     owner = _object_nodes({p.name: p.lineage for p in parts})
-    names: list[str] = []
-    index: dict[str, int] = {}
-    verts, faces, obj, colours = [], [], [], []
-    count = 0
+    names = list(dict.fromkeys(owner[p.name] for p in parts))
+    part_object = np.asarray([names.index(owner[p.name]) + 1 for p in parts], dtype=np.int64)
+    colours = []
     for part in parts:
-        o = owner[part.name]
-        if o not in index:
-            names.append(o)
-            index[o] = len(names)
-        verts.append(part.vertices)
-        faces.append(part.faces + count)
-        obj.append(np.full(len(part.faces), index[o], dtype=np.int64))
-        if part.image is not None and part.uv is not None:
-            colours.append(texels(part.uv[part.faces].mean(axis=1), part.image) / 255.0)
+        px = face_texels(part)
+        if px is not None:
+            colours.append(px / 255.0)
         elif part.face_rgb is not None:
             colours.append(part.face_rgb)
         else:
             colours.append(np.full((len(part.faces), 3), np.nan))
-        count += len(part.vertices)
+    vertices, faces, face_part = merge_parts(parts)
     face_rgb = np.concatenate(colours)
-    return (np.concatenate(verts), np.concatenate(faces), np.concatenate(obj), names,
-            None if np.isnan(face_rgb).all() else face_rgb)
+    return vertices, faces, part_object[face_part], names, None if np.isnan(face_rgb).all() else face_rgb
 
 
 def load_mesh_file(path: Path, *, labels: LabelMap | None = None, up: str | None = None,
@@ -185,11 +176,6 @@ def load_mesh_file(path: Path, *, labels: LabelMap | None = None, up: str | None
         fmt = "gltf"
     up = up or "y"
     instances = [RawInstance(labels.category(name), name) for name in names]
-    if rgb is not None and np.isnan(rgb).any():  # meshes without colour: their category's colour
-        missing = np.isnan(rgb).any(axis=1)
-        fill = np.asarray([(0.5, 0.5, 0.5)] + [category_rgb(inst.category, k + 1)
-                                                for k, inst in enumerate(instances)])
-        rgb[missing] = fill[face_obj[missing]]
     vertices = y_up_to_z_up(v) if up == "y" else v
     report = LoadReport(fmt, files=[str(path)], misc_labels=labels.misc, unlabeled_faces=int((face_obj == 0).sum()))
     mesh = LabelledMesh(vertices, tris, face_obj, instances, face_rgb=rgb)

@@ -38,7 +38,7 @@ from ex2_gym.scenes import furniture as fu
 from ex2_gym.scenes.geometry import FLOORBOARD, PLAIN, PLASTER, TILES, Frame, MeshBuilder, Pattern
 from ex2_gym.scenes.labels import LabelMap
 from ex2_gym.scenes.loaders.common import LabelledMesh, LoadReport, RawInstance, SceneLoadError, assemble_scene
-from ex2_gym.scenes.scene import Instance, Room, Scene
+from ex2_gym.scenes.scene import Room, Scene
 from ex2_gym.taxonomy import CATEGORY_INDEX, MPCAT40
 
 DATA_DIR: Final[Path] = Path(__file__).with_name("procthor_data")
@@ -96,14 +96,14 @@ def _round_model(c: fu.Ctx, f: Frame, w: float, d: float, h: float) -> None:
     c.mesh.cylinder((0, 0), 0, h, min(w, d) / 2, inst, c.mat(col), f, segments=12)
 
 
-def _screen(c: fu.Ctx, f: Frame, w: float, d: float, h: float) -> None:
-    fu.wall_tv(c, Frame(f.x, f.y - d / 2, f.yaw, f.z), w, 0.0, h)
-
-
 def _wall_mounted(model: Callable[[fu.Ctx, Frame, float, float, float], None]) -> fu.Model:
+    """A wall model ``(c, f, w, z0, z1)`` as a box model ``(c, f, w, d, h)``, its back at ``-d/2``."""
     def build(c: fu.Ctx, f: Frame, w: float, d: float, h: float) -> None:
         model(c, Frame(f.x, f.y - d / 2, f.yaw, f.z), w, 0.0, h)
     return build
+
+
+_screen = _wall_mounted(fu.wall_tv)
 
 
 def _basin(c: fu.Ctx, f: Frame, w: float, d: float, h: float) -> None:
@@ -240,11 +240,12 @@ class _Builder:
     def __init__(self, seed: int, labels: LabelMap) -> None:
         self.mesh = MeshBuilder()
         self.rng = np.random.default_rng(seed)
-        self.instances: list[Instance] = []
+        self.instances: list[RawInstance] = []
         self.labels = labels
 
     def new_instance(self, category: int, raw: str, room: int) -> int:
-        self.instances.append(Instance(len(self.instances) + 1, category, raw, room))
+        """Add an instance; its id (1-based)."""
+        self.instances.append(RawInstance(category, raw, room))
         return len(self.instances)
 
     def place_model(self, model: fu.Model, inst: int, size: tuple[float, float, float],
@@ -299,8 +300,7 @@ def load_procthor(path: Path, *, house: dict[str, Any] | None = None, name: str 
                              "house schema (rooms.floorPolygon, walls.polygon, objects.position ...)") from None
     report.misc_labels = labels.misc
     v, f, fi, fm, mats = b.mesh.build()
-    mesh = LabelledMesh(v, f, fi, [RawInstance(i.category, i.raw_label, i.room) for i in b.instances],
-                        rooms=rooms, face_material=fm, materials=mats)
+    mesh = LabelledMesh(v, f, fi, b.instances, rooms=rooms, face_material=fm, materials=mats)
     scene = assemble_scene(mesh, name=name or path.stem, source="procthor", where=where, floor_z=0.0)
     return scene, report
 

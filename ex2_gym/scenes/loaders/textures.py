@@ -92,6 +92,21 @@ def read_textured_parts(path: Path, what: str) -> list[TexturedPart]:
     return parts
 
 
+def merge_parts(parts: list[TexturedPart]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All parts as one mesh: ``(vertices, faces, index of each face's part)``."""
+    offsets = np.cumsum([0] + [len(p.vertices) for p in parts[:-1]])
+    faces = np.concatenate([p.faces + o for p, o in zip(parts, offsets)])
+    owner = np.repeat(np.arange(len(parts)), [len(p.faces) for p in parts])
+    return np.concatenate([p.vertices for p in parts]), faces, owner
+
+
+def face_texels(part: TexturedPart) -> np.ndarray | None:
+    """RGB ``uint8 (F, 3)`` of the texel nearest each face's UV centroid, or None untextured."""
+    if part.image is None or part.uv is None:
+        return None
+    return texels(part.uv[part.faces].mean(axis=1), part.image)
+
+
 def texels(uv: np.ndarray, image: np.ndarray) -> np.ndarray:
     """RGB ``uint8 (N, 3)`` of the texels nearest to UV points (trimesh's convention: origin at
     the bottom left; texel ``i`` covers ``[i, i + 1) / size``; UVs wrap)."""
@@ -103,7 +118,7 @@ def texels(uv: np.ndarray, image: np.ndarray) -> np.ndarray:
 
 def surface_colours(points: np.ndarray, parts: list[TexturedPart]) -> np.ndarray:
     """RGB in [0, 1] of the textured surface nearest to each point (see the module docstring);
-    grey where the nearest part has neither texture nor colour."""
+    NaN where the nearest part has neither texture nor colour."""
     from ex2_gym._open3d import import_open3d
 
     o3d = import_open3d()
@@ -115,7 +130,7 @@ def surface_colours(points: np.ndarray, parts: list[TexturedPart]) -> np.ndarray
     geometry = out["geometry_ids"].numpy().astype(np.int64)
     tri = out["primitive_ids"].numpy().astype(np.int64)
     bary = out["primitive_uvs"].numpy().astype(np.float64)
-    rgb = np.full((len(points), 3), 0.5)
+    rgb = np.full((len(points), 3), np.nan)
     for g, p in enumerate(parts):
         sel = geometry == g
         if not sel.any():
