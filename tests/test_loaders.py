@@ -274,6 +274,20 @@ def test_env_on_a_folder_of_scans_draws_scenes_from_the_collection(tmp_path):
     env.close()
 
 
+def test_a_folder_of_loose_obj_files_names_the_format_to_pass(tmp_path):
+    from ex2_gym.scenes import resolve_scene_names
+
+    (tmp_path / "rooms").mkdir()
+    sf.write_obj(tmp_path / "rooms" / "a.obj")
+    sf.write_obj(tmp_path / "rooms" / "b.obj")
+    with pytest.raises(SceneLoadError, match=r"holds 2 \.obj file\(s\) \(a\.obj, b\.obj\).*--format obj"):
+        resolve_scene_names(str(tmp_path / "rooms"))
+    assert len(resolve_scene_names(str(tmp_path / "rooms"), format="obj")) == 2
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SceneLoadError, match=r"no scenes found below this folder.*Or pass format="):
+        resolve_scene_names(str(tmp_path / "empty"))
+
+
 # -- CLI ----------------------------------------------------------------------------------
 def test_ex2_scene_info_and_preview_on_the_procthor_house(tmp_path, capsys):
     from ex2_gym.scenes.cli import main

@@ -57,7 +57,7 @@ def resolve_scene_names(scene: str, format: str | None = None) -> tuple[str, ...
     if scene.endswith(SCENE_SUFFIX):
         return (scene,)
     if _is_path(scene):
-        from ex2_gym.scenes.loaders import SceneLoadError, detect_format, find_scenes
+        from ex2_gym.scenes.loaders import SceneLoadError, detect_format, find_scenes, loose_files_hint
 
         try:
             fmt, _, index = detect_format(scene, format)
@@ -68,8 +68,9 @@ def resolve_scene_names(scene: str, format: str | None = None) -> tuple[str, ...
                 raise
         names = tuple(find_scenes(scene, format))
         if not names:
+            hint = loose_files_hint(scene) or " Or pass format=."
             raise SceneLoadError(f"{scene}: no scenes found below this folder; expected dataset files "
-                                 "(see ex2_gym.scenes.loaders) or pass format=")
+                                 f"(see ex2_gym.scenes.loaders).{hint}")
         return names
     if Path(scene).suffix or scene.startswith(("/", ".", "~")) or "\\" in scene:
         raise SceneFileError(f"scene {scene!r}: no such file or folder (a path, not a procedural house name); check "

@@ -137,9 +137,34 @@ def detect_format(spec: str | os.PathLike[str], format: str | None = None) -> tu
         return found[0][0], found[0][1], None
     if not found:
         raise SceneLoadError(f"{path}: no scene found in this folder; expected the files of one of "
-                             f"{', '.join(FORMATS)} (see ex2_gym.scenes.loaders)")
+                             f"{', '.join(FORMATS)} (see ex2_gym.scenes.loaders).{loose_files_hint(path)}")
     raise SceneLoadError(f"{path}: holds {len(found)} scenes ({', '.join(p.name for _, p in found[:4])}...); "
                          "name one, or use find_scenes() / pass the folder as a collection")
+
+
+def loose_files_hint(root: str | os.PathLike[str], limit: int = 10_000) -> str:
+    """What to do about a folder in which :func:`find_scenes` found nothing: the loose OBJ, glTF
+    and JSON files below it (scenes only once their format is named), e.g. ``" It holds 3 .glb
+    files (a.glb, b.glb, ...): pass --format gltf (format='gltf' in Python)."``; ``""`` when
+    there are none. Looks at ``limit`` files at most."""
+    by_format: dict[str, list[str]] = {}
+    seen = 0
+    for _folder, dirs, files in os.walk(root):
+        dirs.sort()
+        for name in sorted(files):
+            seen += 1
+            fmt = _format_of_file(Path(name))
+            if fmt in ("obj", "gltf", "procthor"):
+                by_format.setdefault(fmt, []).append(name)
+        if seen >= limit:
+            break
+    if not by_format:
+        return ""
+    fmt, names = max(by_format.items(), key=lambda kv: len(kv[1]))
+    kinds = {"obj": ".obj", "gltf": ".glb/.gltf", "procthor": ".json"}[fmt]
+    listed = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
+    return (f" It holds {len(names)} {kinds} file(s) ({listed}), which are read as scenes only when their format is "
+            f"named: pass --format {fmt} (format={fmt!r} in Python).")
 
 
 def find_scenes(root: str | os.PathLike[str], format: str | None = None) -> list[str]:
