@@ -34,7 +34,7 @@ from ex2_gym.scenes.loaders.common import LOADER_VERSION, LoadReport, SceneLoadE
 from ex2_gym.scenes.scene import Scene
 
 __all__ = ["FORMATS", "LoadOptions", "LoadReport", "SceneLoadError", "detect_format", "find_scenes",
-           "load_dataset_scene"]
+           "load_dataset_scene", "loose_files_hint"]
 
 FORMATS: Final[tuple[str, ...]] = ("matterport", "matterport-habitat", "hm3d", "replica", "scannet", "procthor",
                                    "obj", "gltf")
@@ -144,9 +144,10 @@ def detect_format(spec: str | os.PathLike[str], format: str | None = None) -> tu
 
 def loose_files_hint(root: str | os.PathLike[str], limit: int = 10_000) -> str:
     """What to do about a folder in which :func:`find_scenes` found nothing: the loose OBJ, glTF
-    and JSON files below it (scenes only once their format is named), e.g. ``" It holds 3 .glb
-    files (a.glb, b.glb, ...): pass --format gltf (format='gltf' in Python)."``; ``""`` when
-    there are none. Looks at ``limit`` files at most."""
+    and JSON files below it (scenes only once their format is named), e.g. ``" It holds 4
+    .glb/.gltf file(s) (a.glb, b.glb, c.glb, ...), which are read as scenes only when their
+    format is named: pass --format gltf (format='gltf' in Python)."``, for the format with the
+    most files; ``""`` when there are none. Looks at ``limit`` files at most."""
     by_format: dict[str, list[str]] = {}
     seen = 0
     for _folder, dirs, files in os.walk(root):
