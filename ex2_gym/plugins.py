@@ -1,27 +1,100 @@
-"""Loading user code by module spec: ``module`` or ``module:factory`` (agents, captioners)."""
+"""Loading user code by spec (agents, captioners): ``module`` or ``module:factory``, a module
+importable as it is or found in the current folder (as ``python -m`` finds it), or a file,
+``path/to/agent.py`` or ``path/to/agent.py:factory``."""
 
 from __future__ import annotations
 
+import hashlib
 import importlib
+import importlib.util
+import os
+import sys
 from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
 from typing import Any
+
+_ADDED: list[str] = []  # folders this process put on sys.path to import a plugin
+
+
+def plugin_search_path() -> list[str]:
+    """The folders :func:`import_factory` added to ``sys.path`` in this process (the current
+    folder, a plugin file's folder), for workers that do not inherit ``sys.path`` (Ray's)."""
+    return list(_ADDED)
+
+
+def _add_to_path(folder: str) -> None:
+    if folder not in sys.path:
+        sys.path.append(folder)  # after the installed packages: a local file never shadows them
+        _ADDED.append(folder)
+
+
+def _import_file(path: Path) -> ModuleType:
+    """Import the Python file ``path`` under a name unique to its resolved path; its folder goes
+    on ``sys.path`` so that it can import the modules beside it."""
+    resolved = path.resolve()
+    name = f"_ex2_plugin_{resolved.stem}_{hashlib.sha1(str(resolved).encode()).hexdigest()[:10]}"
+    if name in sys.modules:
+        return sys.modules[name]
+    _add_to_path(str(resolved.parent))
+    spec = importlib.util.spec_from_file_location(name, resolved)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return module
+
+
+def _import(module_name: str) -> ModuleType:
+    """``module_name`` imported as it is, or else from the current folder when it is there."""
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        top = module_name.split(".")[0]
+        here = Path.cwd()
+        if exc.name != top or not ((here / f"{top}.py").is_file() or (here / top).is_dir()):
+            raise
+    _add_to_path(str(here))
+    return importlib.import_module(module_name)
 
 
 class PluginLoadError(ValueError):
     """A spec that names nothing loadable: says what was tried and how to fix it."""
 
 
+def spec_name(spec: str) -> str:
+    """A short name for a spec: its factory (``baselines.controls:spin`` → ``spin``), else the
+    module's last part (``baselines.ex2`` → ``ex2``) or the file's stem (``a/my_agent.py`` →
+    ``my_agent``)."""
+    module, _, factory = spec.partition(":")
+    if factory:
+        return factory
+    return Path(module).stem if module.endswith(".py") else module.split(".")[-1]
+
+
 def import_factory(spec: str, flag: str, default: str, hint: str,
                    error: type[PluginLoadError] = PluginLoadError) -> Callable[..., Any]:
-    """The callable ``factory`` of ``module:factory`` (``default`` when only ``module`` is
-    given); errors name ``flag``, the spec and ``hint`` (what such a module defines)."""
+    """The callable ``factory`` of ``module:factory`` or ``file.py:factory`` (``default`` when
+    only the module or file is given); errors name ``flag``, the spec and ``hint`` (what such a
+    module defines)."""
     module_name, _, attr = spec.partition(":")
     if not module_name:
-        raise error(f"{flag} {spec!r}: expected a module path like baselines.ex2 or module:factory")
+        raise error(f"{flag} {spec!r}: expected a module path like baselines.ex2, module:factory "
+                    "or a file like path/to/agent.py")
+    is_file = module_name.endswith(".py")
+    if is_file and not Path(module_name).is_file():
+        raise error(f"{flag} {spec!r}: no file {module_name!r} (from {os.getcwd()}); check the path")
     try:
-        module = importlib.import_module(module_name)
+        module = _import_file(Path(module_name)) if is_file else _import(module_name)
     except ImportError as exc:
-        raise error(f"{flag} {spec!r}: cannot import {module_name!r} ({exc})") from None
+        fix = "" if is_file else (
+            "; install it, put the folder that holds it on PYTHONPATH, run from that folder, or pass the file: "
+            f"{flag} path/to/{module_name.split('.')[-1]}.py")
+        raise error(f"{flag} {spec!r}: cannot import {module_name!r} ({exc}){fix}") from None
     except SyntaxError as exc:
         raise error(f"{flag} {spec!r}: {exc.filename}:{exc.lineno}: syntax error ({exc.msg}); fix the module") from None
     except Exception as exc:  # the module's own code raised while importing

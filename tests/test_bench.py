@@ -280,6 +280,42 @@ def test_a_failing_episode_stops_the_run_with_one_message(tmp_path):
     assert "Traceback" not in res.stderr and "rerun the same command to resume" in res.stderr
 
 
+def _console_bench(*args, cwd):
+    """``ex2-bench`` as its console script runs it: the current folder is not on ``sys.path``
+    (``python -m`` would put it there)."""
+    code = "import sys; sys.path.remove(''); from ex2_gym.bench.cli import main; sys.exit(main())"
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, cwd=cwd, timeout=600)
+
+
+def test_an_agent_in_the_current_folder_or_given_as_a_file_loads(tmp_path):
+    """What a new user writes first: my_agent.py beside them, run as --agent my_agent (found in
+    the current folder, spawned workers included) or --agent path/to/my_agent.py."""
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "helper.py").write_text("PERIOD = 4\n")
+    (folder / "my_agent.py").write_text(
+        "from helper import PERIOD\n\n\nclass Agent:\n    def reset(self, seed):\n        self.t = 0\n\n"
+        "    def act(self, observation, info):\n        self.t += 1\n        return 0 if self.t % PERIOD else 1\n\n\n"
+        "def make_agent():\n    return Agent()\n")
+    common = ["--split", "mini", "--episodes", "2", "--workers", "2"]
+    here = _console_bench("--agent", "my_agent", *common, "--out", str(tmp_path / "a"), cwd=folder)
+    assert here.returncode == 0, here.stderr
+    by_file = _console_bench("--agent", str(folder / "my_agent.py"), *common, "--out", str(tmp_path / "b"),
+                             cwd=tmp_path)
+    assert by_file.returncode == 0, by_file.stderr
+    a, b = (json.loads((tmp_path / d / "results.json").read_text()) for d in "ab")
+    assert a["name"] == b["name"] == "my_agent" and a["summary"] == b["summary"]
+    actions = [[json.loads(p.read_text())["actions"] for p in sorted((tmp_path / d / "records").glob("*.json"))]
+               for d in "ab"]
+    assert len(actions[0]) == 2 and actions[0] == actions[1] and "1" in actions[0][0]
+    missing = _console_bench("--agent", "their_agent", *common, "--out", str(tmp_path / "c"), cwd=folder)
+    assert missing.returncode == 2 and "cannot import 'their_agent'" in missing.stderr
+    assert "--agent path/to/their_agent.py" in missing.stderr
+    no_file = _console_bench("--agent", "mine/their_agent.py", *common, "--out", str(tmp_path / "c"), cwd=tmp_path)
+    assert no_file.returncode == 2 and "no file 'mine/their_agent.py'" in no_file.stderr
+    assert not (tmp_path / "c").exists()
+
+
 def test_a_record_of_another_episode_is_not_reused(tmp_path):
     out = tmp_path / "run"
     first = _bench("--agent", "baselines.random", "--split", "mini", "--episodes", "1", "--out", str(out))
@@ -425,3 +461,10 @@ def test_the_ray_backend_writes_the_same_records_and_resumes(tmp_path):
     res = _bench(*common, "--out", str(remote), "--backend", "ray", "--workers", "1")
     assert res.returncode == 0 and "resuming: 3 of 4" in res.stderr
     assert (local / "results.json").read_text() == (remote / "results.json").read_text()
+    # an agent found in the driver's current folder, as Ray's workers find it
+    (tmp_path / "my_bump.py").write_text("from baselines.controls import bump as make_agent\n")
+    res = _console_bench("--agent", "my_bump", *common[2:], "--out", str(tmp_path / "mine"), "--backend", "ray",
+                         "--workers", "1", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert [json.loads((tmp_path / "mine" / "records" / n).read_text())["actions"] for n in names] == \
+        [json.loads((local / "records" / n).read_text())["actions"] for n in names]

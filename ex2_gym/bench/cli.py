@@ -112,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     from ex2_gym.bench.episodes import EpisodeSetError, load_episode_set
     from ex2_gym.bench.episodes import scene_root as scene_root_of
     from ex2_gym.bench.records import EpisodeRecordError, matches_episode, read_record, record_path
+    from ex2_gym.plugins import spec_name
 
     def fail(msg: str) -> int:
         parser.exit(2, f"ex2-bench: error: {msg}\n")
@@ -147,14 +148,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.name is not None and not SAFE_NAME.fullmatch(args.name):
         return fail(f"--name {args.name!r}: use letters, digits, '.', '_', '-' and '+' only (it names files), "
                     "e.g. --name my-agent")
-    module, _, factory = args.agent.partition(":")
-    derived = (factory or module.split(".")[-1]) + "".join(f"-{v}" for v in options.values())
+    derived = spec_name(args.agent) + "".join(f"-{v}" for v in options.values())
     name = args.name or re.sub(r"[^A-Za-z0-9._+-]", "_", derived).lstrip(".")
     if track == "privileged" and not args.name:
         name += "-privileged"
     if args.captioner and not args.name:
-        cap_module, _, cap_factory = args.captioner.partition(":")
-        name += "+" + (cap_factory or cap_module.split(".")[-1])
+        name += "+" + spec_name(args.captioner)
     out = args.out or Path("bench-runs") / f"{name}-{doc['name']}"
     problem = output_folder_problem(out)
     if problem:

@@ -412,10 +412,15 @@ def run_episodes_ray(spec: RunSpec, episodes: list[Episode], out: Path, workers:
         raise EpisodeFailedError("--backend ray needs Ray: pip install 'ex2-gym[ray]'") from None
     from ray.exceptions import RayActorError, RayTaskError
 
+    from ex2_gym.plugins import plugin_search_path
+
     started = not ray.is_initialized()
     if started:
-        ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                 runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
+        env_vars = {"OMP_NUM_THREADS": "1"}
+        if plugin_search_path():  # an agent found in the current folder or given as a file
+            env_vars["PYTHONPATH"] = os.pathsep.join(
+                [*filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep)), *plugin_search_path()])
+        ray.init(address=address, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": env_vars})
 
     @ray.remote(num_cpus=1)
     class _Worker:
