@@ -91,9 +91,13 @@ def import_factory(spec: str, flag: str, default: str, hint: str,
     try:
         module = _import_file(Path(module_name)) if is_file else _import(module_name)
     except ImportError as exc:
-        fix = "" if is_file else (
-            "; install it, put the folder that holds it on PYTHONPATH, run from that folder, or pass the file: "
-            f"{flag} path/to/{module_name.split('.')[-1]}.py")
+        missing = getattr(exc, "name", None)
+        # a file, or a module that was found and imports something missing
+        if is_file or (missing and not f"{module_name}.".startswith(f"{missing}.")):
+            fix = f"; the module needs {missing!r}: install it" if missing else ""
+        else:
+            fix = ("; install it, put the folder that holds it on PYTHONPATH, run from that folder, or pass the "
+                   f"file: {flag} path/to/{module_name.split('.')[-1]}.py")
         raise error(f"{flag} {spec!r}: cannot import {module_name!r} ({exc}){fix}") from None
     except SyntaxError as exc:
         raise error(f"{flag} {spec!r}: {exc.filename}:{exc.lineno}: syntax error ({exc.msg}); fix the module") from None

@@ -314,6 +314,9 @@ def test_an_agent_in_the_current_folder_or_given_as_a_file_loads(tmp_path):
     no_file = _console_bench("--agent", "mine/their_agent.py", *common, "--out", str(tmp_path / "c"), cwd=tmp_path)
     assert no_file.returncode == 2 and "no file 'mine/their_agent.py'" in no_file.stderr
     assert not (tmp_path / "c").exists()
+    (folder / "needs.py").write_text("import no_such_library_xyz\n")
+    with pytest.raises(AgentLoadError, match="the module needs 'no_such_library_xyz': install it"):
+        load_agent(str(folder / "needs.py"))
 
 
 def test_a_record_of_another_episode_is_not_reused(tmp_path):
