@@ -17,7 +17,7 @@ def _run(root: Path, *args: str) -> subprocess.CompletedProcess[str]:
 def test_save_then_restore_on_a_fresh_tree_keeps_the_resumable_state(tmp_path):
     (tmp_path / "baselines" / "checkpoints").mkdir(parents=True)
     shutil.copy(SCRIPT, tmp_path / "baselines" / "checkpoints" / "in_training.sh")
-    run = tmp_path / "runs" / "v3-curiosity-rgb"
+    run = tmp_path / "runs" / "v3-curiosity-depth"
     (run / "checkpoint").mkdir(parents=True)
     (run / "checkpoint" / "ppo.pt").write_bytes(b"weights")
     (run / "run.json").write_text('{"steps": 40448}')
@@ -31,8 +31,8 @@ def test_save_then_restore_on_a_fresh_tree_keeps_the_resumable_state(tmp_path):
     (caps / "captioner-L1" / "checkpoint.pt").write_bytes(b"captioner")
     assert _run(tmp_path, "save").returncode == 0
     keep = tmp_path / "baselines" / "checkpoints" / "in-training"
-    assert (keep / "v3-curiosity-rgb" / "checkpoint" / "ppo.pt").read_bytes() == b"weights"
-    assert not (keep / "v3-curiosity-rgb" / "checkpoint.tmp").exists()
+    assert (keep / "v3-curiosity-depth" / "checkpoint" / "ppo.pt").read_bytes() == b"weights"
+    assert not (keep / "v3-curiosity-depth" / "checkpoint.tmp").exists()
     assert not (keep / "captions" / "regions.pt").exists()
     shutil.rmtree(tmp_path / "runs")  # the next session's fresh machine
     res = _run(tmp_path, "restore")
@@ -47,7 +47,7 @@ def test_save_then_restore_on_a_fresh_tree_keeps_the_resumable_state(tmp_path):
     assert (keep / "captions" / "captioner-L1" / "checkpoint.pt").read_bytes() == b"captioner"
     (run / "run.json").write_text('{"steps": 80896}')  # trained further here: restore must not go back
     res = _run(tmp_path, "restore")
-    assert "kept runs/v3-curiosity-rgb" in res.stdout and (run / "run.json").read_text() == '{"steps": 80896}'
+    assert "kept runs/v3-curiosity-depth" in res.stdout and (run / "run.json").read_text() == '{"steps": 80896}'
     assert _run(tmp_path, "nonsense").returncode == 2
 
 
@@ -74,11 +74,11 @@ def test_save_takes_the_named_runs_only(tmp_path):
     checkpoints = tmp_path / "baselines" / "checkpoints"
     checkpoints.mkdir(parents=True)
     shutil.copy(SCRIPT, checkpoints / "in_training.sh")
-    for run in ("v3-curiosity-rgb", "captions"):
+    for run in ("v3-curiosity-depth", "captions"):
         (tmp_path / "runs" / run).mkdir(parents=True)
         (tmp_path / "runs" / run / "run.json").write_text(run)
-    assert _run(tmp_path, "save", "v3-curiosity-rgb").returncode == 0
-    assert (checkpoints / "in-training" / "v3-curiosity-rgb" / "run.json").read_text() == "v3-curiosity-rgb"
+    assert _run(tmp_path, "save", "v3-curiosity-depth").returncode == 0
+    assert (checkpoints / "in-training" / "v3-curiosity-depth" / "run.json").read_text() == "v3-curiosity-depth"
     assert not (checkpoints / "in-training" / "captions").exists()
     res = _run(tmp_path, "save", "../elsewhere")
     assert res.returncode == 2 and "is not one of" in res.stderr

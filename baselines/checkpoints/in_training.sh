@@ -13,7 +13,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 KEEP=baselines/checkpoints/in-training
-RUNS=(v3-curiosity-rgb v3-curiosity-depth captions)  # v3-ex2-rgbd, v3-curiosity-rgbd: finished, shipped as ex2.pt, curiosity-rgbd.pt
+RUNS=(v3-curiosity-depth captions)  # v3-ex2-rgbd, v3-curiosity-rgbd, v3-curiosity-rgb: finished, shipped as ex2.pt, curiosity-rgbd.pt, curiosity-rgb.pt
 copy() {  # copy FROM TO: the folder's files, less what is recomputed or half-written
   mkdir -p "$2"
   (cd "$1" && find . -type f ! -name regions.pt ! -path '*.tmp*' ! -path '*/checkpoint.old/*' ! -path './tb/*' -print0) |

@@ -6,9 +6,10 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 V3=(--recipe v3 --steps 1000000 --seed 0 --threads 1 --checkpoint-every 40000)
 ex2-train --agent ex2 --modality rgbd "${V3[@]}" --out runs/v3-ex2-rgbd --export baselines/checkpoints/ex2.pt
-ex2-train --agent curiosity --modality rgbd "${V3[@]}" --out runs/v3-curiosity-rgbd \
-  --export baselines/checkpoints/curiosity-rgbd.pt
-for m in rgb depth; do  # still the first recipe's until their v3 runs (README, "In training") finish
-  ex2-train --recipe v1 --agent curiosity --modality "$m" --steps 100000 --seed 0 --out "runs/curiosity-$m" \
+for m in rgbd rgb; do
+  ex2-train --agent curiosity --modality "$m" "${V3[@]}" --out "runs/v3-curiosity-$m" \
     --export "baselines/checkpoints/curiosity-$m.pt"
 done
+# still the first recipe's until its v3 run (README, "In training") finishes
+ex2-train --recipe v1 --agent curiosity --modality depth --steps 100000 --seed 0 --out runs/curiosity-depth \
+  --export baselines/checkpoints/curiosity-depth.pt
