@@ -51,6 +51,40 @@ def test_phases_log_validation_scores_and_resume(trained, capsys):
     assert "--device 'tpu': expected auto, cpu, cuda or cuda:N" in capsys.readouterr().err
 
 
+def test_between_the_phases_the_state_is_the_weights_alone_and_resumes(trained, tmp_path, monkeypatch):
+    """The checkpoint after cross-entropy (what travels between machines) holds no optimiser
+    state; training goes on from it into SCST and ends as an uninterrupted run does."""
+    import shutil
+
+    import torch
+
+    from baselines.captioners import training
+
+    root, common, small, _ = trained
+    fresh = tmp_path / "cap"
+    fresh.mkdir()
+    shutil.copy(root / "regions.pt", fresh / "regions.pt")
+    args = [a if a != str(root) else str(fresh) for a in common]
+    real, calls = training.evaluate, []
+
+    def stop_after_cross_entropy(*a, **k):  # the session ends during the SCST epoch's validation
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    monkeypatch.setattr(training, "evaluate", stop_after_cross_entropy)
+    with pytest.raises(KeyboardInterrupt):
+        captions(["train", *args, *small])
+    state = torch.load(fresh / "captioner-L1" / "checkpoint.pt", weights_only=True)
+    assert state["epoch"] == 1 and state["pos"] == 0 and state["optimizer"] is None
+    monkeypatch.setattr(training, "evaluate", real)
+    assert captions(["train", *args, *small]) == 0
+    state = torch.load(fresh / "captioner-L1" / "checkpoint.pt", weights_only=True)
+    assert state["epoch"] == 2 and state["optimizer"] is not None
+    assert len(json.loads((fresh / "captioner-L1" / "run.json").read_text())["val"]) == 2
+
+
 def test_the_export_loads_as_a_captioner_and_refuses_tampering(trained, tmp_path):
     from baselines.captioners.transformer import make_captioner
     from ex2_gym.captioning import CaptionerError, View

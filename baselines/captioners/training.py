@@ -16,7 +16,10 @@
 Every phase folder holds ``run.json`` (the arguments: a rerun with other arguments is
 refused, naming them), ``progress.csv``, a ``checkpoint.pt`` written every
 ``checkpoint_every_s`` seconds and at the end of each epoch (weights and plain values, read
-back with ``weights_only=True``); rerunning the same command resumes.
+back with ``weights_only=True``); rerunning the same command resumes. The checkpoint at the
+end of the cross-entropy epochs holds the weights without Adam's moments (SCST starts a new
+Adam), a third of the size of the others, so that a captioner too large to carry mid-phase
+can go to another machine between its two phases.
 """
 
 from __future__ import annotations
@@ -352,7 +355,8 @@ def train_captioner(a: CaptionArgs) -> Path:
     epoch, pos, step = 0, 0, 0
     if state is not None:
         model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
+        if state["optimizer"] is not None:  # None at the end of cross-entropy: SCST starts a new Adam
+            opt.load_state_dict(state["optimizer"])
         epoch, pos, step = int(state["epoch"]), int(state["pos"]), int(state["step"])
     scorer = CiderD(train_refs)  # SCST reward: frozen document frequencies
     tr = {k: v[: a.limit_views or None] for k, v in data["train"].items()}
@@ -411,7 +415,10 @@ def train_captioner(a: CaptionArgs) -> Path:
                       "wall_s": round(meta["wall_s"], 1), **{k: round(v, 4) for k, v in shown.items()},
                       "val_cider_d": round(scores["cider_d"], 4), "val_bleu4": round(scores["bleu4"], 4)})
         meta.setdefault("val", []).append({"epoch": epoch, "cider_d": scores["cider_d"], "bleu4": scores["bleu4"]})
-        _save(folder, {"model": _cpu(model.state_dict()), "optimizer": opt.state_dict(), "epoch": epoch, "pos": 0,
+        # at the end of cross-entropy the state is the weights alone (a third of the size, so that
+        # it can travel to another machine between the phases): SCST starts with a new Adam
+        _save(folder, {"model": _cpu(model.state_dict()),
+                       "optimizer": None if epoch == a.xe_epochs else opt.state_dict(), "epoch": epoch, "pos": 0,
                        "step": step}, meta)
     return folder
 
