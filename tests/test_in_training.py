@@ -9,9 +9,9 @@ from pathlib import Path
 SCRIPT = Path(__file__).parents[1] / "baselines" / "checkpoints" / "in_training.sh"
 
 
-def _run(root: Path, *args: str) -> subprocess.CompletedProcess[str]:
+def _run(root: Path, *args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     return subprocess.run(["bash", str(root / "baselines" / "checkpoints" / "in_training.sh"), *args],
-                          capture_output=True, text=True, timeout=60)
+                          capture_output=True, text=True, timeout=60, env=env)
 
 
 def test_save_then_restore_on_a_fresh_tree_keeps_the_resumable_state(tmp_path):
@@ -82,3 +82,20 @@ def test_save_takes_the_named_runs_only(tmp_path):
     assert not (checkpoints / "in-training" / "captions").exists()
     res = _run(tmp_path, "save", "../elsewhere")
     assert res.returncode == 2 and "is not one of" in res.stderr
+
+
+def test_a_state_too_large_for_one_submission_stays_here_and_says_why(tmp_path):
+    import os
+
+    checkpoints = tmp_path / "baselines" / "checkpoints"
+    checkpoints.mkdir(parents=True)
+    shutil.copy(SCRIPT, checkpoints / "in_training.sh")
+    run = tmp_path / "runs" / "captions" / "captioner-L3"
+    run.mkdir(parents=True)
+    (run / "checkpoint.pt").write_bytes(b"x" * 5000)  # mid-phase: weights and Adam's moments
+    (run / "run.json").write_text("{}")
+    res = _run(tmp_path, "save", "captions", env=os.environ | {"MAX_BYTES": "4000"})
+    assert res.returncode == 0 and "left out runs/captions/captioner-L3/checkpoint.pt" in res.stderr
+    assert "finish the phase here" in res.stderr
+    kept = checkpoints / "in-training" / "captions" / "captioner-L3"
+    assert (kept / "run.json").exists() and not (kept / "checkpoint.pt").exists()

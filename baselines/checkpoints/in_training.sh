@@ -6,18 +6,26 @@
 # then resumes where it stopped. Files that the trainings recompute (the captioner's regions.pt)
 # are left out, and so is a finished backbone's training checkpoint (its backbone.pt is what
 # the later phases read), and so is a captioner whose export is shipped (captioner-L<N>: the
-# shipped baselines/checkpoints/captioner-L<N>.pt is its result). A finished policy training
+# shipped baselines/checkpoints/captioner-L<N>.pt is its result), and so is a file over
+# MAX_BYTES (a captioner's state in the middle of a phase, with Adam's moments: it travels only
+# at the end of its cross-entropy epochs, as weights alone). A finished policy training
 # leaves RUNS when its export is shipped. A run folder already in runs/ is never overwritten
 # by `restore`.
 #   baselines/checkpoints/in_training.sh save [RUN...]|restore|list    (save: all of RUNS, or the named)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 KEEP=baselines/checkpoints/in-training
+MAX_BYTES=${MAX_BYTES:-200000000}  # a submission carries at most 256 MiB of diffs, binaries base85-encoded (x1.25)
 RUNS=(v3-curiosity-depth captions)  # v3-ex2-rgbd, v3-curiosity-rgbd, v3-curiosity-rgb: finished, shipped as ex2.pt, curiosity-rgbd.pt, curiosity-rgb.pt
 copy() {  # copy FROM TO: the folder's files, less what is recomputed or half-written
   mkdir -p "$2"
   (cd "$1" && find . -type f ! -name regions.pt ! -path '*.tmp*' ! -path '*/checkpoint.old/*' ! -path './tb/*' -print0) |
     while IFS= read -r -d '' f; do
+      if [ "$(stat -c %s "$1/$f")" -gt "$MAX_BYTES" ]; then  # it would not fit in one submission
+        echo "in_training.sh: left out $1/${f#./} ($(stat -c %s "$1/$f") bytes, over MAX_BYTES=$MAX_BYTES):" \
+          "a captioner travels only at the end of its cross-entropy epochs (weights alone); finish the phase here" >&2
+        continue
+      fi
       case "$f" in
         ./backbone/checkpoint.pt) [ -f "$1/backbone/backbone.pt" ] && continue ;;
         ./captioner-L*/*) layers=${f#./captioner-L}; [ -f "baselines/checkpoints/captioner-L${layers%%/*}.pt" ] && continue ;;
