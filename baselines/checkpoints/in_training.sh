@@ -21,8 +21,9 @@ copy() {  # copy FROM TO: the folder's files, less what is recomputed or half-wr
   mkdir -p "$2"
   (cd "$1" && find . -type f ! -name regions.pt ! -path '*.tmp*' ! -path '*/checkpoint.old/*' ! -path './tb/*' -print0) |
     while IFS= read -r -d '' f; do
-      if [ "$(stat -c %s "$1/$f")" -gt "$MAX_BYTES" ]; then  # it would not fit in one submission
-        echo "in_training.sh: left out $1/${f#./} ($(stat -c %s "$1/$f") bytes, over MAX_BYTES=$MAX_BYTES):" \
+      size=$(stat -c %s "$1/$f")
+      if [ "$size" -gt "$MAX_BYTES" ]; then  # it would not fit in one submission
+        echo "in_training.sh: left out $1/${f#./} ($size bytes, over MAX_BYTES=$MAX_BYTES):" \
           "a captioner travels only at the end of its cross-entropy epochs (weights alone); finish the phase here" >&2
         continue
       fi

@@ -417,9 +417,10 @@ def run_episodes_ray(spec: RunSpec, episodes: list[Episode], out: Path, workers:
     started = not ray.is_initialized()
     if started:
         env_vars = {"OMP_NUM_THREADS": "1"}
-        if plugin_search_path():  # an agent found in the current folder or given as a file
+        added = plugin_search_path()  # an agent found in the current folder or given as a file
+        if added:
             env_vars["PYTHONPATH"] = os.pathsep.join(
-                [*filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep)), *plugin_search_path()])
+                [*filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep)), *added])
         ray.init(address=address, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": env_vars})
 
     @ray.remote(num_cpus=1)
