@@ -250,7 +250,7 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
                  "instance": frame.instance}
         obs = {key: views[key] for key in self.sensors}
         inst_cat = self.sim.instance_category
-        counts = np.bincount(frame.instance.ravel(), minlength=len(inst_cat))
+        counts = frame.instance_counts.copy()  # the renderer's histogram of frame.instance
         counts[0] = 0
         fractions = counts / frame.instance.size
         ids = np.flatnonzero(counts)

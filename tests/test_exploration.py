@@ -139,3 +139,20 @@ def test_a_privileged_agent_runs_in_its_own_track(tmp_path):
     board = write_leaderboard(tmp_path / "results", tmp_path / "board.md").read_text()
     assert "privileged track" in board and board.index("| plain |") < board.index("privileged track")
     assert "novel-view surprisal" in board and "Spearman correlation with area seen over the episodes" in board
+    assert "against the random agent" not in board  # no random row here
+
+
+def test_the_board_says_which_runs_see_more_or_less_than_random(tmp_path):
+    from ex2_gym.bench.report import against_random
+
+    def run(name: str, spec: str, mean: float, ci: float) -> dict:
+        return {"name": name, "agent": {"spec": spec, "options": {}},
+                "summary": {"area": {"mean": mean, "ci95": ci, "n": 216}}}
+
+    rows = [run("random", "baselines.random", 47.1, 2.6), run("bump", "baselines.controls:bump", 58.8, 2.9),
+            run("ex2", "baselines.ex2", 42.2, 2.4), run("slow", "my_agent", 40.0, 2.0),
+            run("spin", "baselines.controls:spin", 14.4, 0.6)]
+    line = against_random(rows)
+    assert "(47.1 ± 2.6 m²" in line
+    assert "above: bump; overlapping: ex2; below: slow, spin." in line  # 44.6 reaches 44.5
+    assert against_random(rows[1:]) is None

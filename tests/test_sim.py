@@ -40,6 +40,8 @@ def test_depth_is_planar_and_normalised():
     assert frame.depth.dtype == np.float32 and 0.0 <= frame.depth.min() <= frame.depth.max() <= 1.0
     assert frame.instance[24, 32] == 4 and frame.category[24, 32] == 7
     assert frame.instance[47, 32] == 1 and frame.instance[0, 32] == 2
+    # the pixels per instance, counted while shading: what the info dict's visible objects read
+    np.testing.assert_array_equal(frame.instance_counts, np.bincount(frame.instance.ravel(), minlength=5))
 
 
 def test_rays_are_aimed_as_the_formula_says_and_reach_the_raycast():

@@ -163,6 +163,32 @@ def speech_table(results: list[dict[str, Any]]) -> str:
     return "\n".join([SPEECH_HEAD] + [row for r in results if r.get("speech") for row in speech_rows(r)])
 
 
+RANDOM_SPEC: Final[str] = "baselines.random"
+
+
+def against_random(results: list[dict[str, Any]]) -> str | None:
+    """Where each run's area seen lies against the random agent's (``baselines.random``, no
+    options) on the same episodes: above or below when the 95 % intervals do not overlap,
+    overlapping otherwise; None when the group has no random row."""
+    base = [r for r in results if r["agent"]["spec"] == RANDOM_SPEC and not r["agent"].get("options")
+            and not r.get("speech")]
+    if not base:
+        return None
+    ref = base[0]["summary"]["area"]
+    lo, hi = ref["mean"] - (ref["ci95"] or 0.0), ref["mean"] + (ref["ci95"] or 0.0)
+    sides: dict[str, list[str]] = {"above": [], "overlapping": [], "below": []}
+    for r in sorted(results, key=lambda r: -(r["summary"]["area"]["mean"] or 0.0)):
+        a = r["summary"]["area"]
+        if r is base[0] or a["mean"] is None:
+            continue
+        ci = a["ci95"] or 0.0
+        side = "above" if a["mean"] - ci > hi else "below" if a["mean"] + ci < lo else "overlapping"
+        sides[side].append(r["name"])
+    shown = "; ".join(f"{k}: {', '.join(v) if v else '–'}" for k, v in sides.items())
+    return (f"Area seen against the random agent's ({_cell(ref, digits=1)} m², 95 % intervals; above or "
+            f"below only where the intervals do not overlap): {shown}.")
+
+
 def pooled_spearman(results: list[dict[str, Any]]) -> dict[str, tuple[float | None, int]]:
     """Spearman correlation of each surprisal column with area seen over the episodes of all
     runs that have that column, and how many episodes that is."""
@@ -334,6 +360,9 @@ def write_leaderboard(results_dir: Path = RESULTS_DIR, path: Path = LEADERBOARD)
                   f"{_rho(rho['surprisal'][0])} ({rho['surprisal'][1]} episodes), novel-view surprisal "
                   f"{_rho(rho['novel_surprisal'][0])} ({rho['novel_surprisal'][1]} episodes; runs recorded before "
                   "that column existed show –).", ""]
+        versus = against_random(nav)
+        if versus:
+            lines += [versus, ""]
         spoken = [r for r in rs if r.get("speech")]
         if spoken:
             lines += [f"### Speech (Table II), episode set `{name}`", "",

@@ -62,9 +62,11 @@ def aim_rays(rays: np.ndarray, right: np.ndarray, x: float, y: float, z: float, 
 def shade_pixels(rays: np.ndarray, t_hit: np.ndarray, primitive_ids: np.ndarray, face_table: np.ndarray,
                  noise: np.ndarray, inv_len: np.ndarray, face_instance: np.ndarray,
                  instance_category: np.ndarray, rgb: np.ndarray, depth: np.ndarray, instance: np.ndarray,
-                 category: np.ndarray) -> None:
+                 category: np.ndarray, instance_counts: np.ndarray) -> None:
     """Fill ``rgb (N, 3) uint8``, ``depth (N,) float32`` (planar, clipped to 10 m, divided by
-    10), ``instance`` and ``category (N,) int32`` from the raycast of ``rays (N, 6)``.
+    10), ``instance`` and ``category (N,) int32`` from the raycast of ``rays (N, 6)``, and add
+    each pixel to its instance's count in ``instance_counts (I + 1,) int64`` (zeroed by the
+    caller: the histogram ``np.bincount(instance, minlength=I + 1)``, void at 0).
 
     Per pixel, with ``tab`` the hit face's row of ``face_table (F + 1, 18)`` (a sentinel row F
     for misses; columns: material 0-10, normal 11-13, Lambert front/back 14-15, tri-planar axes
@@ -86,6 +88,7 @@ def shade_pixels(rays: np.ndarray, t_hit: np.ndarray, primitive_ids: np.ndarray,
             f = n_faces
         inst = face_instance[f]
         instance[i] = inst
+        instance_counts[inst] += 1
         category[i] = instance_category[inst]
         depth[i] = min(t, MAX_DEPTH) * _INV_MAX_DEPTH
         tf = t if np.isfinite(t) else _ZERO

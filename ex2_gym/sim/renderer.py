@@ -68,6 +68,7 @@ class Frame:
     depth: np.ndarray  # (H, W, 1) float32
     instance: np.ndarray  # (H, W) int32, 0 = void
     category: np.ndarray  # (H, W) int32, mpcat40 index
+    instance_counts: np.ndarray  # (I + 1,) int64: pixels per instance id (0 = void)
 
 
 class Renderer:
@@ -133,7 +134,8 @@ class Renderer:
         depth = np.empty(h * w, dtype=np.float32)
         inst = np.empty(h * w, dtype=np.int32)
         category = np.empty(h * w, dtype=np.int32)
+        counts = np.zeros(len(self.instance_category), dtype=np.int64)
         shade_pixels(self._rays, hit["t_hit"], hit["primitive_ids"], self._face_table, self._noise, self._inv_len,
-                     self._face_instance, self.instance_category, rgb, depth, inst, category)
+                     self._face_instance, self.instance_category, rgb, depth, inst, category, counts)
         return Frame(rgb=rgb.reshape(h, w, 3), depth=depth.reshape(h, w, 1), instance=inst.reshape(h, w),
-                     category=category.reshape(h, w))
+                     category=category.reshape(h, w), instance_counts=counts)
