@@ -156,3 +156,16 @@ def test_the_board_says_which_runs_see_more_or_less_than_random(tmp_path):
     assert "(47.1 ± 2.6 m²" in line
     assert "above: bump; overlapping: ex2; below: slow, spin." in line  # 44.6 reaches 44.5
     assert against_random(rows[1:]) is None
+
+
+def test_how_a_run_moved_counts_forward_steps_reversals_and_collisions():
+    from ex2_gym.bench.report import motion_line
+    from ex2_gym.metrics.navigation import motion
+
+    dither = {"actions": "0012121100", "collisions": 2}
+    m = motion(dither)
+    assert m == {"forward": 0.4, "reversals": 0.4, "collisions": 2.0}  # 1-2, 2-1, 1-2, 2-1
+    line = motion_line([dither, {"actions": "0000", "collisions": 0}])
+    assert "70 % forward steps, 20 % turns that undo the turn before, 1 collisions per episode" in line
+    assert "(25 % of all its forward steps)" in line  # 2 collisions in 8 forward steps
+    assert motion({"actions": "", "collisions": 0})["forward"] == 0.0

@@ -219,19 +219,17 @@ def main(argv: list[str] | None = None) -> int:
             return fail(str(exc))
     records = [read_record(record_path(out, ep.id)) for ep in episodes]
 
-    from ex2_gym.bench.report import PublishRefusedError, publish, score_records, table, trajectory_figure
+    from ex2_gym.bench.report import PublishRefusedError, publish, run_markdown, score_records, trajectory_figure
     from ex2_gym.metrics.records import write_json
 
     results = score_records(name, records, track)
     results["set_episodes"] = len(all_episodes)
     if args.captioner:
-        from ex2_gym.bench.report import speech_summary, speech_table
+        from ex2_gym.bench.report import speech_summary
 
         results["speech"] = speech_summary(records, out)
     write_json(results, out / "results.json")
-    md = table([results])
-    if args.captioner:
-        md += "\n\n" + speech_table([results])
+    md = run_markdown(results, records)
     (out / "table.md").write_text(md + "\n")
     trajectory_figure(records, out / "trajectories.png", load=spec.load_scene)
     if args.captioner:

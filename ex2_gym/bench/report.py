@@ -116,6 +116,32 @@ def table(results: list[dict[str, Any]]) -> str:
     return "\n".join([TABLE_HEAD] + [table_row(r) for r in ranked])
 
 
+def motion_line(records: list[dict[str, Any]]) -> str:
+    """One line on how a run moved (:func:`ex2_gym.metrics.navigation.motion`), means over its
+    episodes: what the area and surprisal columns do not show (an agent that dithers, or one
+    that pushes into walls)."""
+    from ex2_gym.metrics.navigation import motion
+
+    per = [motion(r) for r in records]
+    if not per:
+        return "How it moved: no episodes."
+    m = {k: float(np.mean([p[k] for p in per])) for k in ("forward", "reversals", "collisions")}
+    forward = sum(r["actions"].count("0") for r in records)
+    hit = f" ({100 * m['collisions'] * len(per) / forward:.0f} % of all its forward steps)" if forward else ""
+    return (f"How it moved (means over {len(per)} episodes): {100 * m['forward']:.0f} % forward steps, "
+            f"{100 * m['reversals']:.0f} % turns that undo the turn before, {m['collisions']:.0f} "
+            f"collisions per episode{hit}.")
+
+
+def run_markdown(results: dict[str, Any], records: list[dict[str, Any]]) -> str:
+    """What ``ex2-bench`` and ``ex2-bench score`` print and write to ``table.md``: the run's
+    Table I row, how it moved, and its Table II rows when it was captioned."""
+    md = table([results]) + "\n\n" + motion_line(records)
+    if results.get("speech"):
+        md += "\n\n" + speech_table([results])
+    return md
+
+
 def speech_summary(records: list[dict[str, Any]], out: Path | None = None) -> dict[str, Any]:
     """Table II of a captioned run: per speaker column, every caption measure (mean, ci95, n);
     with ``out``, each column's speech records go to ``out/speech/<policy>-<threshold>.json``

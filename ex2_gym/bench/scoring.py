@@ -99,7 +99,7 @@ def submit_main(argv: list[str]) -> int:
 def score_main(argv: list[str]) -> int:
     from ex2_gym.bench.episodes import EpisodeSetError, scene_root
     from ex2_gym.bench.records import EpisodeRecordError, matches_episode, read_record, record_path
-    from ex2_gym.bench.report import PublishRefusedError, publish, score_records, table, trajectory_figure
+    from ex2_gym.bench.report import PublishRefusedError, publish, run_markdown, score_records, trajectory_figure
     from ex2_gym.bench.run import EpisodeFailedError, Replay, RunSpec, run_episodes
     from ex2_gym.bench.submission import (
         SubmissionError,
@@ -224,13 +224,11 @@ def score_main(argv: list[str]) -> int:
         "rescored": bool(disagreements), "disagreements": disagreements[:20],
         "disagreeing_episodes": len(disagreements)}
     if doc["captioner"]:
-        from ex2_gym.bench.report import speech_summary, speech_table
+        from ex2_gym.bench.report import speech_summary
 
         results["speech"] = speech_summary(records, out)
     write_json(results, out / "results.json")
-    md = table([results])
-    if doc["captioner"]:
-        md += "\n\n" + speech_table([results])
+    md = run_markdown(results, records)
     (out / "table.md").write_text(md + "\n")
     trajectory_figure(records, out / "trajectories.png", load=spec.load_scene)
     print(md)

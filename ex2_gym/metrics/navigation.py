@@ -7,11 +7,14 @@ report, the speakers and the submission scorer.
 - :func:`surprisal_score`: the paper's measure, reference surprisal summed over 20-step
   windows and averaged (:func:`ex2_gym.metrics.surprisal.navigation_score`);
 - :func:`novel_view_surprisal`: the same counting only steps into unvisited poses
-  (:func:`ex2_gym.metrics.surprisal.novel_view_score`).
+  (:func:`ex2_gym.metrics.surprisal.novel_view_score`);
+- :func:`motion`: how the agent moved (not a score): its share of forward steps, of turns
+  that undo the turn just before, and its collisions.
 """
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import numpy as np
@@ -43,4 +46,16 @@ def episode_scores(record: dict[str, Any]) -> dict[str, Any]:
             "objects": objects_seen(record)}
 
 
-__all__ = ["area_seen", "episode_scores", "novel_view_surprisal", "objects_seen", "surprisal_score"]
+def motion(record: dict[str, Any]) -> dict[str, float]:
+    """How one episode moved, from its action string (0 forward, 1 left, 2 right): ``forward``
+    (share of the steps), ``reversals`` (share of the steps that turn against the step just
+    before, the left/right dithering of issue #9) and ``collisions`` (steps that collided)."""
+    actions = record["actions"]
+    n = len(actions)
+    forward = actions.count("0")
+    reversals = sum(1 for a, b in itertools.pairwise(actions) if {a, b} == {"1", "2"})
+    return {"forward": forward / n if n else 0.0, "reversals": reversals / n if n else 0.0,
+            "collisions": float(record["collisions"])}
+
+
+__all__ = ["area_seen", "episode_scores", "motion", "novel_view_surprisal", "objects_seen", "surprisal_score"]
