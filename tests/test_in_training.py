@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -10,6 +11,7 @@ SCRIPT = Path(__file__).parents[1] / "baselines" / "checkpoints" / "in_training.
 
 
 def _run(root: Path, *args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    env = (os.environ if env is None else env) | {"IN_TRAINING_RUNS": "v3-curiosity-depth captions"}
     return subprocess.run(["bash", str(root / "baselines" / "checkpoints" / "in_training.sh"), *args],
                           capture_output=True, text=True, timeout=60, env=env)
 
@@ -85,8 +87,6 @@ def test_save_takes_the_named_runs_only(tmp_path):
 
 
 def test_a_state_too_large_for_one_submission_stays_here_and_says_why(tmp_path):
-    import os
-
     checkpoints = tmp_path / "baselines" / "checkpoints"
     checkpoints.mkdir(parents=True)
     shutil.copy(SCRIPT, checkpoints / "in_training.sh")

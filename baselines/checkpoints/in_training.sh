@@ -12,11 +12,14 @@
 # leaves RUNS when its export is shipped. A run folder already in runs/ is never overwritten
 # by `restore`.
 #   baselines/checkpoints/in_training.sh save [RUN...]|restore|list    (save: all of RUNS, or the named)
+#   IN_TRAINING_RUNS="v4-ex2-rgbd captions" baselines/checkpoints/in_training.sh save   (another set of runs)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 KEEP=baselines/checkpoints/in-training
 MAX_BYTES=${MAX_BYTES:-200000000}  # a submission carries at most 256 MiB of diffs, binaries base85-encoded (x1.25)
-RUNS=(v3-curiosity-depth captions)  # v3-ex2-rgbd, v3-curiosity-rgbd, v3-curiosity-rgb: finished, shipped as ex2.pt, curiosity-rgbd.pt, curiosity-rgb.pt
+# the trainings in progress (IN_TRAINING_RUNS="a b" overrides); finished and shipped: v3-ex2-rgbd,
+# v3-curiosity-rgbd, v3-curiosity-rgb, v3-curiosity-depth (ex2.pt, curiosity-<modality>.pt)
+read -ra RUNS <<< "${IN_TRAINING_RUNS:-captions}"
 copy() {  # copy FROM TO: the folder's files, less what is recomputed or half-written
   mkdir -p "$2"
   (cd "$1" && find . -type f ! -name regions.pt ! -path '*.tmp*' ! -path '*/checkpoint.old/*' ! -path './tb/*' -print0) |

@@ -6,10 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 V3=(--recipe v3 --steps 1000000 --seed 0 --threads 1 --checkpoint-every 40000)
 ex2-train --agent ex2 --modality rgbd "${V3[@]}" --out runs/v3-ex2-rgbd --export baselines/checkpoints/ex2.pt
-for m in rgbd rgb; do
+for m in rgbd rgb depth; do
   ex2-train --agent curiosity --modality "$m" "${V3[@]}" --out "runs/v3-curiosity-$m" \
     --export "baselines/checkpoints/curiosity-$m.pt"
 done
-# still the first recipe's until its v3 run (README, "In training") finishes
-ex2-train --recipe v1 --agent curiosity --modality depth --steps 100000 --seed 0 --out runs/curiosity-depth \
-  --export baselines/checkpoints/curiosity-depth.pt
