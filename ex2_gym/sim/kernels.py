@@ -5,8 +5,8 @@ seen-area map (:mod:`ex2_gym.sim.topdown`), :func:`aim_rays` writes the camera's
 before Open3D's raycast, and :func:`shade_pixels` is the whole per-pixel
 pass after Open3D's raycast in one loop: the per-face table gather, tri-planar texture
 coordinates, the procedural texture (value noise, wood grain, tile grout), the lighting of
-:mod:`ex2_gym.sim.renderer`, the colour clip, the depth clip and normalisation, and the
-instance and category lookups. Every operation is in
+:mod:`ex2_gym.sim.renderer`, the colour clip, the depth clip and normalisation, the
+instance and category lookups, and the count of pixels per instance. Every operation is in
 float32, in the order the formula is written, so it is deterministic for a given machine.
 
 Compiled functions are cached on disk (``cache=True``) under the package cache
