@@ -109,22 +109,29 @@ def test_the_export_loads_as_a_captioner_and_refuses_tampering(trained, tmp_path
         make_captioner(checkpoint=str(tmp_path / "w.pt"))
 
 
-def test_without_options_the_deepest_shipped_captioner_loads(trained, tmp_path, monkeypatch):
+def test_without_options_the_2_layer_captioner_loads_whatever_else_is_there(trained, tmp_path, monkeypatch):
     import shutil
 
     import baselines.policy
-    from baselines.captioners.transformer import make_captioner
+    from baselines.captioners.transformer import DEFAULT_LAYERS, make_captioner
     from ex2_gym.captioning import CaptionerError
 
-    _, _, _, out = trained
+    _, _, _, out = trained  # a 1-layer export
+    assert DEFAULT_LAYERS == 2
     monkeypatch.setattr(baselines.policy, "CHECKPOINTS", tmp_path)
-    with pytest.raises(CaptionerError, match=r"no captioner-L<N>\.pt shipped"):
+    with pytest.raises(CaptionerError, match=r"captioner-L2\.pt: the default 2-layer captioner is not there; train"):
         make_captioner()
     for suffix in (".pt", ".json"):
         shutil.copy(out.with_suffix(suffix), tmp_path / f"captioner-L1{suffix}")
-    assert make_captioner().manifest["layers"] == 1
+    with pytest.raises(CaptionerError, match=r"layers=N for one of those present \(1\)"):
+        make_captioner()
+    assert make_captioner(layers=1).manifest["layers"] == 1
     with pytest.raises(CaptionerError, match="not found"):
-        make_captioner(layers=2)  # not shipped here
+        make_captioner(layers=3)  # not exported here
+    for suffix in (".pt", ".json"):  # a deeper model beside it does not become the default
+        shutil.copy(out.with_suffix(suffix), tmp_path / f"captioner-L6{suffix}")
+    with pytest.raises(CaptionerError, match="the default 2-layer captioner is not there"):
+        make_captioner()
 
 
 def test_evaluate_scores_a_captioner_on_held_out_views(trained, tmp_path, capsys):

@@ -3,7 +3,7 @@ Transformer on the regions of its own backbone, from the RGB view only (see
 :mod:`baselines.captioners.transformer_model` and :mod:`baselines.captioners.training`).
 
 ``--captioner-option layers=N`` picks a shipped model (``baselines/checkpoints/captioner-L<N>.pt``
-and its manifest; by default the deepest one shipped); ``checkpoint=PATH``
+and its manifest; by default the 2-layer one, :data:`DEFAULT_LAYERS`); ``checkpoint=PATH``
 loads another export (``ex2-captions export``). Loading checks the manifest: its format, its
 SHA-256 against the weights, and that the layer count and vocabulary agree with the weights;
 the weights are read with ``torch.load(weights_only=True)``.
@@ -18,6 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from ex2_gym.captioning import CaptionerError, View
+
+#: The layer count ``--captioner baselines.captioners.transformer`` loads without options: the
+#: 2-layer model, which covers best in Table II (the paper's finding, and this benchmark's).
+#: A fixed default, not the deepest file present, so exporting a 3- or 6-layer model into
+#: ``baselines/checkpoints/`` (``LAYERS="3 6" train_captioners.sh``) does not change it.
+DEFAULT_LAYERS = 2
 
 
 class TransformerCaptioner:
@@ -92,16 +98,18 @@ def shipped_layers() -> list[int]:
 
 def make_captioner(layers: int | None = None, checkpoint: str | None = None, beam: int = 5,
                    device: str = "cpu") -> TransformerCaptioner:
-    """The shipped ``layers``-layer captioner (default: the deepest shipped), or the export at
+    """The shipped ``layers``-layer captioner (default :data:`DEFAULT_LAYERS`), or the export at
     ``checkpoint``; ``device``: where it runs (``ex2-bench --device``)."""
     from baselines.policy import CHECKPOINTS
 
     if checkpoint is None and layers is None:
-        shipped = shipped_layers()
-        if not shipped:
-            raise CaptionerError(f"{CHECKPOINTS}: no captioner-L<N>.pt shipped; train and export one "
-                                 "(baselines/checkpoints/train_captioners.sh) or pass checkpoint=PATH")
-        layers = shipped[-1]
+        layers = DEFAULT_LAYERS
+        if not (CHECKPOINTS / f"captioner-L{layers}.pt").is_file():
+            shipped = shipped_layers()
+            offer = (f"pass --captioner-option layers=N for one of those present ({', '.join(map(str, shipped))})"
+                     if shipped else "train and export one (baselines/checkpoints/train_captioners.sh)")
+            raise CaptionerError(f"{CHECKPOINTS / f'captioner-L{layers}.pt'}: the default {layers}-layer captioner "
+                                 f"is not there; {offer}, or pass checkpoint=PATH")
     path = Path(checkpoint) if checkpoint else CHECKPOINTS / f"captioner-L{int(layers)}.pt"
     captioner = TransformerCaptioner(path, beam, device)
     if not checkpoint and captioner.manifest["layers"] != int(layers):
@@ -109,4 +117,4 @@ def make_captioner(layers: int | None = None, checkpoint: str | None = None, bea
     return captioner
 
 
-__all__ = ["TransformerCaptioner", "make_captioner", "shipped_layers"]
+__all__ = ["DEFAULT_LAYERS", "TransformerCaptioner", "make_captioner", "shipped_layers"]
