@@ -96,6 +96,16 @@ def test_the_export_loads_as_a_captioner_and_refuses_tampering(trained, tmp_path
     assert len(texts) == 2 and all(isinstance(t, str) for t in texts)
     manifest = json.loads(out.with_suffix(".json").read_text())
     assert manifest["layers"] == 1 and manifest["training"]["commands"][-1].startswith("ex2-captions export")
+    # the train command names the arguments that differ from the defaults; the steps of each phase
+    train = manifest["training"]["commands"][-2]
+    assert train == "ex2-captions train --layers 1 --xe-epochs 1 --limit-views 30", train
+    steps = json.loads((out.parents[1] / "captioner-L1" / "run.json").read_text())["steps_per_epoch"]
+    assert manifest["training"]["xe_steps"] == steps and manifest["training"]["scst_steps"] == steps
+    assert cap.provenance == {"weights_sha256": manifest["sha256"], "layers": 1, "epochs": 2, "xe_steps": steps,
+                              "scst_steps": steps, "wall_s": manifest["training"]["wall_s"],
+                              "backbone_wall_s": manifest["training"]["backbone_wall_s"],
+                              "val_cider_d": manifest["training"]["val"][-1]["cider_d"],
+                              "commands": manifest["training"]["commands"]}
     bad = tmp_path / "c.pt"
     bad.write_bytes(out.read_bytes() + b"\0")
     bad.with_suffix(".json").write_text(out.with_suffix(".json").read_text())

@@ -216,6 +216,48 @@ def test_bad_captioners_get_clear_errors(tmp_path):
     assert all(c["loquacity"]["mean"] == 0 for c in cols.values())
 
 
+def test_a_captioners_provenance_reaches_its_records_results_and_the_board(tmp_path):
+    from ex2_gym.bench.report import write_leaderboard
+
+    (tmp_path / "made_caps.py").write_text(textwrap.dedent("""
+        class Cap:
+            resolution = (32, 32)
+            def __init__(self, provenance):
+                self.provenance = provenance
+            def describe(self, views):
+                return ["a chair next to a table"] * len(views)
+        def trained():
+            return Cap({"layers": 3, "xe_steps": 4880, "scst_steps": 1220, "epochs": 5, "wall_s": 600.0,
+                        "weights_sha256": "ab" * 32, "commands": ["ex2-captions train --layers 3"],
+                        "lr": 5e-6})
+        def unserialisable():
+            return Cap({"layers": object()})
+        def huge():
+            return Cap({"notes": "x" * 5000})
+    """))
+    path = _write_set(tmp_path, steps=40)
+    env = {**__import__("os").environ, "PYTHONPATH": str(tmp_path)}
+    res = _bench("--agent", "baselines.random", "--captioner", "made_caps:trained", "--split", str(path),
+                 "--name", "rand+made-L3", "--out", str(tmp_path / "run"), cwd=tmp_path, env=env)
+    assert res.returncode == 0, res.stderr
+    record = json.loads(next((tmp_path / "run" / "records").glob("*.json")).read_text())
+    assert record["captioner"]["provenance"]["xe_steps"] == 4880
+    results = json.loads((tmp_path / "run" / "results.json").read_text())
+    assert results["speech"]["captioner"]["provenance"]["weights_sha256"] == "ab" * 32
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "a.json").write_text(json.dumps(results))
+    board = write_leaderboard(tmp_path / "results", tmp_path / "board.md").read_text()
+    line = next(ln for ln in board.splitlines() if ln.startswith("- rand + made-L3: "))
+    for part in ("3 layers", "4,880 cross-entropy steps + 1,220 SCST steps (5 epochs)", "10.0 min",
+                 "SHA-256 abababababab", "`ex2-captions train --layers 3`", '"lr": 5e-06'):
+        assert part in line, (part, line)
+    for factory, message in (("unserialisable", "provenance is not plain JSON"),
+                             ("huge", "provenance must be a dict of at most 4,096 characters")):
+        res = _bench("--agent", "baselines.random", "--captioner", f"made_caps:{factory}", "--split", str(path),
+                     "--out", str(tmp_path / factory), cwd=tmp_path, env=env)
+        assert res.returncode != 0 and message in res.stderr, (factory, res.stderr[-2000:])
+
+
 def test_navigation_only_records_still_read_and_refuse_table_two(tmp_path):
     from ex2_gym.bench.records import read_record
     from ex2_gym.metrics.speech import SpeechRecordError, check_captioned

@@ -440,15 +440,22 @@ def export_captioner(a: CaptionArgs, out: Path) -> Path:
     torch.save(weights, out.with_suffix(".pt.tmp"))
     os.replace(out.with_suffix(".pt.tmp"), out)
     backbone_meta = json.loads((root / "backbone" / "run.json").read_text())
+    run_args, defaults = meta["args"], CaptionArgs()
+    train = f"ex2-captions train --layers {a.layers}" + "".join(
+        f" --{k.replace('_', '-')} {run_args[k]}" for k in ("seed", "xe_epochs", "scst_epochs", "views_per_batch",
+                                                             "limit_views")
+        if k in run_args and run_args[k] != getattr(defaults, k))
+    xe_epochs = int(run_args.get("xe_epochs", defaults.xe_epochs))
     manifest = {"format": CAPTIONER_FORMAT, "version": CAPTIONER_VERSION, "layers": a.layers,
                 "config": meta["config"], "vocabulary": meta["vocabulary"], "rooms": list(ROOMS),
                 "resolution": list(RESOLUTION), "sha256": sha256(out), "dataset": meta["args"]["dataset"],
                 "training": {"epochs": int(state["epoch"]), "xe_steps": int(state["step"]),
+                             "scst_steps": max(0, int(state["epoch"]) - xe_epochs) * int(meta["steps_per_epoch"]),
                              "warmup_steps": meta["warmup_steps"], "wall_s": round(meta["wall_s"], 1),
                              "val": meta.get("val", []), "backbone_wall_s": round(backbone_meta["wall_s"], 1),
                              "backbone_epochs": backbone_meta.get("epochs"),
                              "commands": ["ex2-captions build", "ex2-captions backbone", "ex2-captions regions",
-                                          f"ex2-captions train --layers {a.layers}",
+                                          train,
                                           f"ex2-captions export --layers {a.layers} -o {out}"]}}
     out.with_suffix(".json").write_text(json.dumps(manifest, indent=1) + "\n")
     return out

@@ -74,6 +74,17 @@ class TransformerCaptioner:
         self.resolution = tuple(manifest["resolution"])
         self.beam = int(beam)
         self.manifest = manifest
+        training = manifest.get("training", {})
+        val = training.get("val") or [{}]
+        #: What produced these weights, from the manifest (written into the bench's records and
+        #: shown beside the Table II rows on the leaderboard).
+        self.provenance = {
+            "weights_sha256": manifest["sha256"], "layers": cfg.layers,
+            "epochs": training.get("epochs"), "xe_steps": training.get("xe_steps"),
+            "scst_steps": training.get("scst_steps"),
+            "wall_s": training.get("wall_s"), "backbone_wall_s": training.get("backbone_wall_s"),
+            "val_cider_d": val[-1].get("cider_d"), "commands": training.get("commands", []),
+        }
 
     def describe(self, views: list[View]) -> list[str]:
         import torch

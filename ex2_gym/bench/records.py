@@ -12,7 +12,8 @@ File ``<out>/records/<episode id with / and # replaced>.json`` (``"format":
 Version 2 adds the speaker's decisions (``ex2_gym.speaker``): ``speaker_period`` (steps between
 decisions) and ``decisions``, one entry per decision ``{"step", "objects", "depth"}`` (O and D
 of the agent's view; S comes from ``surprisal``), and, for a run with ``--captioner``,
-``captioner`` (``spec``, ``options``, ``resolution`` [width, height], ``privileged``) with each
+``captioner`` (``spec``, ``options``, ``resolution`` [width, height], ``privileged``, and the
+captioner's declared ``provenance`` when it has one) with each
 decision's ``text`` and ``category_fractions`` (mpcat40 name -> fraction of the caption view's
 pixels, at the captioner's resolution; absent categories cover 0). Version 1 records still
 read, as navigation-only records (no ``decisions``).

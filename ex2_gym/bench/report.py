@@ -189,6 +189,43 @@ def speech_table(results: list[dict[str, Any]]) -> str:
     return "\n".join([SPEECH_HEAD] + [row for r in results if r.get("speech") for row in speech_rows(r)])
 
 
+def provenance_lines(results: list[dict[str, Any]]) -> list[str]:
+    """A line per Table II run whose captioner declared its ``provenance`` (what trained it:
+    steps, wall time, command, weights checksum), as the records carry it."""
+    lines = []
+    for r in results:
+        p = (r.get("speech") or {}).get("captioner", {}).get("provenance")
+        if not isinstance(p, dict):
+            continue
+        parts = []
+        if p.get("layers") is not None:
+            parts.append(f"{p['layers']} layer{'s' if p['layers'] != 1 else ''}")
+        steps = [f"{p[k]:,} {what} steps" for k, what in (("xe_steps", "cross-entropy"), ("scst_steps", "SCST"))
+                 if isinstance(p.get(k), int)]
+        if steps:
+            parts.append(" + ".join(steps) + (f" ({p['epochs']} epochs)" if p.get("epochs") else ""))
+        if isinstance(p.get("wall_s"), (int, float)):
+            wall = f"{p['wall_s'] / 60:.1f} min"
+            if isinstance(p.get("backbone_wall_s"), (int, float)):
+                wall += f" (+ its backbone {p['backbone_wall_s'] / 60:.1f} min)"
+            parts.append(wall)
+        if isinstance(p.get("val_cider_d"), (int, float)):
+            parts.append(f"val CIDEr-D {p['val_cider_d'] * 100:.1f}")
+        if p.get("weights_sha256"):
+            parts.append(f"weights SHA-256 {str(p['weights_sha256'])[:12]}…")
+        train = [c for c in p.get("commands", []) if isinstance(c, str) and " train " in f" {c} "]
+        if train:
+            parts.append(f"`{train[-1]}`")
+        others = {k: v for k, v in p.items() if k not in _PROVENANCE_SHOWN}
+        if others:
+            parts.append(json.dumps(others, sort_keys=True)[:300])
+        lines.append(f"- {r['name'].replace('+', ' + ')}: " + ", ".join(parts))
+    return lines
+
+
+_PROVENANCE_SHOWN: Final[frozenset[str]] = frozenset(
+    {"layers", "xe_steps", "scst_steps", "epochs", "wall_s", "backbone_wall_s", "val_cider_d", "weights_sha256",
+     "commands"})
 RANDOM_SPEC: Final[str] = "baselines.random"
 
 
@@ -396,6 +433,11 @@ def write_leaderboard(results_dir: Path = RESULTS_DIR, path: Path = LEADERBOARD)
                       "that match something in view), F1 and diversity in %; loquacity = captions per episode, "
                       "beside the paper's. Rows marked oracle read the true semantic view.", "",
                       speech_table(spoken), ""]
+            trained = provenance_lines(spoken)
+            if trained:
+                lines += ["How each learned captioner was trained, as its run declares it (the records' "
+                          "`captioner.provenance`; `baselines/checkpoints/README.md` has the commands):", "",
+                          *trained, ""]
     path.write_text("\n".join(lines))
     return path
 

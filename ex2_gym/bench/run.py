@@ -327,6 +327,8 @@ def run_batch(episodes: list[Episode], out: Path | None) -> list[dict[str, Any]]
             doc["captioner"] = {"spec": spec.captioner, "options": spec.captioner_options,
                                 "resolution": list(cap.resolution),
                                 "privileged": getattr(cap, "privileged", False) is True}
+            if getattr(cap, "provenance", None) is not None:
+                doc["captioner"]["provenance"] = cap.provenance
         summary = {"episode": ep.id, "surprisal": navigation_score(np.asarray(e.surprisal)),
                    "area": e.area[-1] if e.area else math.nan}
         if out is None:

@@ -11,6 +11,11 @@ A captioner says which view it wants and describes a batch of them::
 
         def describe(self, views: list[View]) -> list[str]: ...
 
+A captioner may also declare ``provenance``, a small JSON object saying what produced it (its
+weights' checksum, training steps, wall time, the command): the bench writes it into the
+records' ``captioner`` block, and the leaderboard prints it beside the captioner's Table II
+rows. It is the submitter's declaration; a replay does not check it.
+
 The bench renders the caption view at the captioner's resolution at the speaker's decision
 points only (the navigation agent keeps its own 84×84 camera), from the agent's pose, and
 records each view's category fractions at that resolution for the scorers. A captioner must
@@ -22,7 +27,7 @@ their scores appear.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Final, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -71,7 +76,24 @@ def load_captioner(spec: str, *, default_device: str | None = None, **options: A
             or not all(isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 2048 for v in res)):
         raise CaptionerError(f"--captioner {spec!r}: resolution {res!r} must be a (width, height) tuple of "
                              "integers in 8..2048")
+    provenance = getattr(captioner, "provenance", None)
+    if provenance is not None:
+        import json
+
+        try:
+            size = len(json.dumps(provenance, allow_nan=False))
+        except (TypeError, ValueError) as exc:
+            raise CaptionerError(f"--captioner {spec!r}: provenance is not plain JSON ({exc}); declare a dict of "
+                                 "strings, numbers and lists, or leave it out") from None
+        if not isinstance(provenance, dict) or size > MAX_PROVENANCE_CHARS:
+            raise CaptionerError(f"--captioner {spec!r}: provenance must be a dict of at most "
+                                 f"{MAX_PROVENANCE_CHARS:,} characters as JSON (got {type(provenance).__name__}, "
+                                 f"{size:,}); declare the checksum, steps, wall time and command only")
     return captioner
+
+
+#: The largest ``provenance`` a captioner may declare, as JSON (it is written into every record).
+MAX_PROVENANCE_CHARS: Final[int] = 4096
 
 
 def check_captions(spec: str, captions: object, n: int, where: str) -> list[str]:
@@ -93,4 +115,4 @@ def check_captions(spec: str, captions: object, n: int, where: str) -> list[str]
     return list(captions)
 
 
-__all__ = ["Captioner", "CaptionerError", "View", "check_captions", "load_captioner"]
+__all__ = ["MAX_PROVENANCE_CHARS", "Captioner", "CaptionerError", "View", "check_captions", "load_captioner"]
