@@ -251,6 +251,12 @@ def test_a_captioners_provenance_reaches_its_records_results_and_the_board(tmp_p
     for part in ("3 layers", "4,880 cross-entropy steps + 1,220 SCST steps (5 epochs)", "10.0 min",
                  "SHA-256 abababababab", "`ex2-captions train --layers 3`", '"lr": 5e-06'):
         assert part in line, (part, line)
+    # a declared text cannot break the board's Markdown
+    results["speech"]["captioner"]["provenance"]["commands"] = ["ex2-captions train `x`\n| y |"]
+    (tmp_path / "results" / "a.json").write_text(json.dumps(results))
+    board = write_leaderboard(tmp_path / "results", tmp_path / "board.md").read_text()
+    line = next(ln for ln in board.splitlines() if ln.startswith("- rand + made-L3: "))
+    assert line.endswith("`ex2-captions train 'x' | y |`, {\"lr\": 5e-06}")
     for factory, message in (("unserialisable", "provenance is not plain JSON"),
                              ("huge", "provenance must be a dict of at most 4,096 characters")):
         res = _bench("--agent", "baselines.random", "--captioner", f"made_caps:{factory}", "--split", str(path),

@@ -157,6 +157,10 @@ CAPTIONS = [
     ("caption after the episode", lambda d: _first(d)["captions"].append({"step": 75, "text": "x"}), "step 75"),
     ("captions out of order", lambda d: _first(d)["captions"].reverse(), "is out of place"),
     ("caption that is not text", lambda d: _first(d)["captions"][0].update(text=5), "captions must be strings"),
+    ("provenance that is not an object", lambda d: d["captioner"].update(provenance="trained well"),
+     "field 'captioner.provenance' must be an object of at most 4,096 characters"),
+    ("provenance too long", lambda d: d["captioner"].update(provenance={"notes": "x" * 5000}),
+     "field 'captioner.provenance' must be an object"),
 ]
 
 

@@ -219,8 +219,16 @@ def provenance_lines(results: list[dict[str, Any]]) -> list[str]:
         others = {k: v for k, v in p.items() if k not in _PROVENANCE_SHOWN}
         if others:
             parts.append(json.dumps(others, sort_keys=True)[:300])
-        lines.append(f"- {r['name'].replace('+', ' + ')}: " + ", ".join(parts))
+        lines.append(f"- {r['name'].replace('+', ' + ')}: " + ", ".join(_one_line(x) for x in parts))
     return lines
+
+
+def _one_line(text: str) -> str:
+    """A declared text as it may appear inside one Markdown list item: no line breaks, no
+    backticks but the ones that open and close it."""
+    inner = text[1:-1] if len(text) > 1 and text[0] == text[-1] == "`" else None
+    clean = " ".join((inner if inner is not None else text).replace("`", "'").split())
+    return f"`{clean}`" if inner is not None else clean
 
 
 _PROVENANCE_SHOWN: Final[frozenset[str]] = frozenset(
@@ -436,7 +444,7 @@ def write_leaderboard(results_dir: Path = RESULTS_DIR, path: Path = LEADERBOARD)
             trained = provenance_lines(spoken)
             if trained:
                 lines += ["How each learned captioner was trained, as its run declares it (the records' "
-                          "`captioner.provenance`; `baselines/checkpoints/README.md` has the commands):", "",
+                          "`captioner.provenance`, not checked by the replay):", "",
                           *trained, ""]
     path.write_text("\n".join(lines))
     return path

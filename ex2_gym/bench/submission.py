@@ -8,7 +8,7 @@ File ``NAME.ex2sub``: gzip-compressed JSON (plain JSON is read too), ``"format":
                "track": "standard"},
      "episode_set": {"name": "mini", "checksum": "<the set's checksum>"}, "steps": 1000,
      "partial": false, "speaker_period": 20,
-     "captioner": null | {"spec", "options", "resolution": [w, h], "privileged"},
+     "captioner": null | {"spec", "options", "resolution": [w, h], "privileged", "provenance"?},
      "episodes": [{"id": "test/00#00", "actions": "0120...",
                    "captions": [{"step": 20, "text": "a bedroom with a bed"}, ...],
                    "claimed": {"poses": [[x, y, yaw], ...], "collisions": 3, "area_seen": [...],
@@ -21,7 +21,7 @@ that is scored is recomputed by replaying the actions in the deterministic envir
 seen, collisions, and the category fractions of each caption's view. ``claimed`` (what the
 submitter's run recorded) is optional and never trusted: it is compared with the replay
 (:func:`first_disagreement`) and a disagreement rejects the submission, or with ``--rescore``
-is reported and the replay's scores are used. The agent's name, description and track are
+is reported and the replay's scores are used. The agent's name, description and track, and the captioner's ``provenance``, are
 the submitter's declarations (a privileged agent declares the privileged track; the replay
 cannot see what an agent read).
 """
@@ -162,6 +162,14 @@ def check_submission(doc: Any, where: str, set_doc: dict[str, Any], set_episodes
                 and isinstance(cap.get("privileged"), bool)):
             raise SubmissionError(f"{where}: field 'captioner' must be null or hold 'spec', 'options', 'resolution' "
                                   "([width, height], 8..1024 pixels) and 'privileged' (true/false)")
+        if "provenance" in cap:
+            from ex2_gym.captioning import MAX_PROVENANCE_CHARS
+
+            prov = cap["provenance"]
+            if not isinstance(prov, dict) or len(json.dumps(prov)) > MAX_PROVENANCE_CHARS:
+                raise SubmissionError(f"{where}: field 'captioner.provenance' must be an object of at most "
+                                      f"{MAX_PROVENANCE_CHARS:,} characters as JSON (got {type(prov).__name__}); "
+                                      "declare the weights' checksum, steps, wall time and command only")
     eps = doc.get("episodes")
     if not isinstance(eps, list) or not eps:
         raise SubmissionError(f"{where}: field 'episodes' must be a non-empty list")
