@@ -21,9 +21,9 @@ that is scored is recomputed by replaying the actions in the deterministic envir
 seen, collisions, and the category fractions of each caption's view. ``claimed`` (what the
 submitter's run recorded) is optional and never trusted: it is compared with the replay
 (:func:`first_disagreement`) and a disagreement rejects the submission, or with ``--rescore``
-is reported and the replay's scores are used. The agent's name, description and track, and the captioner's ``provenance``, are
-the submitter's declarations (a privileged agent declares the privileged track; the replay
-cannot see what an agent read).
+is reported and the replay's scores are used. The agent's name, description and track, and
+the captioner's ``provenance``, are the submitter's declarations (a privileged agent declares
+the privileged track; the replay cannot see what an agent read).
 """
 
 from __future__ import annotations
