@@ -138,6 +138,9 @@ def test_without_options_the_2_layer_captioner_loads_whatever_else_is_there(trai
     assert make_captioner(layers=1).manifest["layers"] == 1
     with pytest.raises(CaptionerError, match="not found"):
         make_captioner(layers=3)  # not exported here
+    shutil.copy(out.with_suffix(".json"), tmp_path / "captioner-L3.json")  # a manifest without its weights
+    with pytest.raises(CaptionerError, match=r"only its manifest captioner-L3\.json .* make them with LAYERS=1 "):
+        make_captioner(layers=3)
     for suffix in (".pt", ".json"):  # a deeper model beside it does not become the default
         shutil.copy(out.with_suffix(suffix), tmp_path / f"captioner-L6{suffix}")
     with pytest.raises(CaptionerError, match="the default 2-layer captioner is not there"):

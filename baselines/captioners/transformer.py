@@ -44,6 +44,11 @@ class TransformerCaptioner:
         from ex2_gym.taxonomy import MPCAT40
 
         manifest_path = path.with_suffix(".json")
+        if manifest_path.is_file() and not path.is_file():
+            layers = json.loads(manifest_path.read_text()).get("layers")
+            raise CaptionerError(f"{path}: not here, only its manifest {manifest_path.name} (the {layers}-layer "
+                                 "weights are not shipped, to keep the checkout small); make them with "
+                                 f"LAYERS={layers} baselines/checkpoints/train_captioners.sh, or pass checkpoint=PATH")
         if not path.is_file() or not manifest_path.is_file():
             raise CaptionerError(f"{path}: captioner weights or their manifest {manifest_path.name} not found; export "
                                  "one with ex2-captions export")
