@@ -183,6 +183,21 @@ def test_vaswani_schedule_warms_up_then_decays():
     assert vaswani_lr(400, 512, 100) == pytest.approx(vaswani_lr(100, 512, 100) / 2)
 
 
+def test_the_coco_epochs_schedule_is_the_papers_per_epoch_and_scaled_warmup_is_higher():
+    from baselines.captioners.transformer_model import xe_lr
+
+    warmup = 1077  # this dataset's: 0.88 of an epoch of 1,220 steps
+    peak = xe_lr("coco-epochs", warmup, 512, warmup)
+    assert peak == pytest.approx(512 ** -0.5 * 10_000 ** -0.5)  # the paper's peak, at the same fraction of an epoch
+    assert max(xe_lr("coco-epochs", s, 512, warmup) for s in range(1, 5000)) == pytest.approx(peak)
+    for step in (2 * warmup, 4880):  # after the warm-up, Eq. 3 with the scaled warm-up is sqrt(10,000 / 1,077) higher
+        assert xe_lr("scaled-warmup", step, 512, warmup) / xe_lr("coco-epochs", step, 512, warmup) == pytest.approx(
+            (10_000 / warmup) ** 0.5)
+    assert xe_lr("scaled-warmup", 300, 512, warmup) == vaswani_lr(300, 512, warmup)
+    with pytest.raises(ValueError, match="expected one of coco-epochs, scaled-warmup"):
+        xe_lr("constant", 1, 512, warmup)
+
+
 def test_backbone_regions_come_from_its_own_segmentation():
     torch.manual_seed(0)
     backbone = Backbone(n_categories=42, n_rooms=8, width=8).eval()

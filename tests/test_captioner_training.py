@@ -40,6 +40,22 @@ def test_phases_log_validation_scores_and_resume(trained, capsys):
         captions(["train", *common, "--layers", "1", "--xe-epochs", "2", "--scst-epochs", "1"])
     assert "xe_epochs (was 1, now 2)" in capsys.readouterr().err
     assert captions(["train", *common, *small, "--device", "cpu"]) == 0  # the device may change on resume
+    # a run made before --lr-schedule existed ran the scaled warm-up, and resumes only with it
+    run_json = root / "captioner-L1" / "run.json"
+    saved = run_json.read_text()
+    legacy = json.loads(saved)
+    assert legacy["args"].pop("lr_schedule") == "coco-epochs"
+    run_json.write_text(json.dumps(legacy))
+    try:
+        with pytest.raises(SystemExit):
+            captions(["train", *common, *small])
+        assert "lr_schedule (was 'scaled-warmup', now 'coco-epochs')" in capsys.readouterr().err
+        assert captions(["train", *common, *small, "--lr-schedule", "scaled-warmup"]) == 0
+    finally:
+        run_json.write_text(saved)
+    with pytest.raises(SystemExit):
+        captions(["train", *common, *small, "--lr-schedule", "constant"])
+    assert "--lr-schedule 'constant': expected coco-epochs or scaled-warmup" in capsys.readouterr().err
     # a finished backbone is its final weights: without its training checkpoint it is not trained again
     weights = (root / "backbone" / "backbone.pt").read_bytes()
     (root / "backbone" / "checkpoint.pt").unlink()
@@ -99,6 +115,8 @@ def test_the_export_loads_as_a_captioner_and_refuses_tampering(trained, tmp_path
     # the train command names the arguments that differ from the defaults; the steps of each phase
     train = manifest["training"]["commands"][-2]
     assert train == "ex2-captions train --layers 1 --xe-epochs 1 --limit-views 30", train
+    assert manifest["training"]["lr_schedule"] == "coco-epochs"
+    assert manifest["training"]["peak_lr"] == pytest.approx(512 ** -0.5 * 10_000 ** -0.5)
     steps = json.loads((out.parents[1] / "captioner-L1" / "run.json").read_text())["steps_per_epoch"]
     assert manifest["training"]["xe_steps"] == steps and manifest["training"]["scst_steps"] == steps
     assert cap.provenance == {"weights_sha256": manifest["sha256"], "layers": 1, "epochs": 2, "xe_steps": steps,

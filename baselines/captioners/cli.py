@@ -103,6 +103,10 @@ def _train(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     a = CaptionArgs(**{f.name: getattr(args, f.name) for f in fields(CaptionArgs)})
     if a.layers not in (1, 2, 3, 6):
         parser.error(f"--layers {a.layers}: the paper's captioners have 1, 2, 3 or 6 layers")
+    from baselines.captioners.transformer_model import LR_SCHEDULES
+
+    if a.lr_schedule not in LR_SCHEDULES:
+        parser.error(f"--lr-schedule {a.lr_schedule!r}: expected {' or '.join(LR_SCHEDULES)}")
     try:
         if args.command == "backbone":
             print(f"backbone: {train_backbone(a)}")

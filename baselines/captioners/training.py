@@ -41,6 +41,7 @@ from torch.nn import functional as F
 from baselines.captioners.dataset import RESOLUTION, ViewRenderer, load
 from baselines.captioners.house_captions import ROOM_WORDS
 from baselines.captioners.transformer_model import (
+    LR_SCHEDULES,
     PAD,
     Backbone,
     CaptionerConfig,
@@ -49,8 +50,8 @@ from baselines.captioners.transformer_model import (
     beam_search,
     regions,
     scst_loss,
-    vaswani_lr,
     xe_loss,
+    xe_lr,
 )
 from ex2_gym.metrics.ngrams import CiderD, bleu
 
@@ -76,6 +77,10 @@ class CaptionArgs:
     scst_epochs: int = 1
     views_per_batch: int = 10
     """views per batch; each brings its 5 references (XE) or its 5 beams (SCST)"""
+    lr_schedule: str = "coco-epochs"
+    """cross-entropy learning rate: ``coco-epochs`` (the paper's schedule per epoch) or
+    ``scaled-warmup`` (Eq. 3 with the scaled warm-up: 3x higher; the shipped 1- to 3-layer
+    models). See ``baselines.captioners.transformer_model.LR_SCHEDULES``"""
     checkpoint_every_s: int = 900
     threads: int = 1
     limit_views: int = 0
@@ -88,13 +93,18 @@ class CaptionArgs:
 # --------------------------------------------------------------------- run folders
 
 
+#: What a run folder made before an argument existed ran with (its ``run.json`` lacks the key).
+LEGACY_ARGS: dict[str, Any] = {"lr_schedule": "scaled-warmup"}
+
+
 def _prepare(folder: Path, args: dict[str, Any]) -> dict[str, Any]:
     """``folder/run.json`` with ``args``; refuses a folder made with other arguments."""
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / "run.json"
     if path.exists():
         old = json.loads(path.read_text())
-        differing = {k: (old.get("args", {}).get(k), v) for k, v in args.items() if old.get("args", {}).get(k) != v}
+        before = LEGACY_ARGS | old.get("args", {})
+        differing = {k: (before.get(k), v) for k, v in args.items() if before.get(k) != v}
         if differing:
             shown = ", ".join(f"{k} (was {a!r}, now {b!r})" for k, (a, b) in differing.items())
             raise TrainingError(f"{folder} was started with other arguments: {shown}; rerun with the same ones to "
@@ -345,8 +355,10 @@ def train_captioner(a: CaptionArgs) -> Path:
     folder = root / f"captioner-L{a.layers}"
     meta = _prepare(folder, {"dataset": doc["checksum"], "regions_backbone": data["backbone"], "layers": a.layers,
                              "seed": a.seed, "xe_epochs": a.xe_epochs, "scst_epochs": a.scst_epochs,
-                             "views_per_batch": a.views_per_batch, "limit_views": a.limit_views})
-    meta |= {"warmup_steps": warmup, "steps_per_epoch": steps_per_epoch, "vocabulary": vocab.words,
+                             "views_per_batch": a.views_per_batch, "limit_views": a.limit_views,
+                             "lr_schedule": a.lr_schedule})
+    meta |= {"warmup_steps": warmup, "peak_lr": xe_lr(a.lr_schedule, warmup, cfg.d_model, warmup),
+             "steps_per_epoch": steps_per_epoch, "vocabulary": vocab.words,
              "config": cfg.to_json()}
     torch.manual_seed(a.seed)
     model = CaptionTransformer(cfg).to(dev)
@@ -381,7 +393,7 @@ def train_captioner(a: CaptionArgs) -> Path:
             if not scst:
                 step += 1
                 for group in opt.param_groups:
-                    group["lr"] = vaswani_lr(step, cfg.d_model, warmup)
+                    group["lr"] = xe_lr(a.lr_schedule, step, cfg.d_model, warmup)
                 refs = [r for i in idx.tolist() for r in train_refs[i][:5]]
                 per = [min(5, len(train_refs[i])) for i in idx.tolist()]
                 rows = torch.arange(len(per)).repeat_interleave(torch.tensor(per)).to(dev)  # each view's references
@@ -440,10 +452,10 @@ def export_captioner(a: CaptionArgs, out: Path) -> Path:
     torch.save(weights, out.with_suffix(".pt.tmp"))
     os.replace(out.with_suffix(".pt.tmp"), out)
     backbone_meta = json.loads((root / "backbone" / "run.json").read_text())
-    run_args, defaults = meta["args"], CaptionArgs()
+    run_args, defaults = LEGACY_ARGS | meta["args"], CaptionArgs()
     train = f"ex2-captions train --layers {a.layers}" + "".join(
         f" --{k.replace('_', '-')} {run_args[k]}" for k in ("seed", "xe_epochs", "scst_epochs", "views_per_batch",
-                                                             "limit_views")
+                                                             "limit_views", "lr_schedule")
         if k in run_args and run_args[k] != getattr(defaults, k))
     xe_epochs = int(run_args.get("xe_epochs", defaults.xe_epochs))
     manifest = {"format": CAPTIONER_FORMAT, "version": CAPTIONER_VERSION, "layers": a.layers,
@@ -451,7 +463,10 @@ def export_captioner(a: CaptionArgs, out: Path) -> Path:
                 "resolution": list(RESOLUTION), "sha256": sha256(out), "dataset": meta["args"]["dataset"],
                 "training": {"epochs": int(state["epoch"]), "xe_steps": int(state["step"]),
                              "scst_steps": max(0, int(state["epoch"]) - xe_epochs) * int(meta["steps_per_epoch"]),
-                             "warmup_steps": meta["warmup_steps"], "wall_s": round(meta["wall_s"], 1),
+                             "warmup_steps": meta["warmup_steps"], "lr_schedule": run_args["lr_schedule"],
+                             "peak_lr": meta.get("peak_lr") or xe_lr(run_args["lr_schedule"], meta["warmup_steps"],
+                                                                     meta["config"]["d_model"], meta["warmup_steps"]),
+                             "wall_s": round(meta["wall_s"], 1),
                              "val": meta.get("val", []), "backbone_wall_s": round(backbone_meta["wall_s"], 1),
                              "backbone_epochs": backbone_meta.get("epochs"),
                              "commands": ["ex2-captions build", "ex2-captions backbone", "ex2-captions regions",

@@ -18,7 +18,8 @@ the visual backbone that gives it regions without an external detector.
   (:meth:`CaptionTransformer.decode_next`: each step computes only the new position, from
   each layer's cached keys and values of the earlier words and of the regions).
 - :func:`vaswani_lr`: the learning-rate schedule of Eq. 3 of Vaswani et al.,
-  d^−0.5 · min(step^−0.5, step · warmup^−1.5).
+  d^−0.5 · min(step^−0.5, step · warmup^−1.5), and :func:`xe_lr`, its two scalings to a
+  dataset smaller than COCO (:data:`LR_SCHEDULES`).
 - :func:`scst_loss`: self-critical sequence training (Rennie et al., CVPR 2017) with the
   mean reward of the beams as the baseline.
 """
@@ -337,10 +338,34 @@ def xe_loss(model: CaptionTransformer, memory: torch.Tensor, padding: torch.Tens
     return F.nll_loss(logp.reshape(-1, logp.shape[-1]), target.reshape(-1), ignore_index=PAD)
 
 
-def vaswani_lr(step: int, d_model: int = 512, warmup: int = 10_000) -> float:
+def vaswani_lr(step: float, d_model: int = 512, warmup: float = 10_000) -> float:
     """d^−0.5 · min(step^−0.5, step · warmup^−1.5) (Vaswani et al., Eq. 3); ``step`` from 1."""
     step = max(step, 1)
     return d_model ** -0.5 * min(step ** -0.5, step * warmup ** -1.5)
+
+
+#: The cross-entropy learning-rate schedules of ``ex2-captions train --lr-schedule``, both Eq. 3
+#: of Vaswani et al. with the paper's 10,000 warm-up steps scaled to this dataset (``warmup``
+#: steps, the same fraction of an epoch as 10,000 steps are of a COCO epoch at batch 50):
+#:
+#: - ``coco-epochs``: the paper's schedule in epochs, ``vaswani_lr(step · 10,000 / warmup)``
+#:   with warm-up 10,000: at each fraction of an epoch the learning rate the paper had at the
+#:   same fraction of a COCO epoch (peak d^−0.5 · 10,000^−0.5 = 4.4e-4 for d = 512).
+#: - ``scaled-warmup``: Eq. 3 with ``warmup`` itself, which is sqrt(10,000 / warmup) times
+#:   higher at every epoch (peak 1.35e-3 with the 1,077 warm-up steps here); the shipped 1-,
+#:   2- and 3-layer captioners trained with it, and the 6-layer model diverged under it.
+LR_SCHEDULES: tuple[str, ...] = ("coco-epochs", "scaled-warmup")
+PAPER_WARMUP = 10_000
+
+
+def xe_lr(schedule: str, step: int, d_model: int, warmup: int) -> float:
+    """The learning rate of cross-entropy step ``step`` (from 1) under ``schedule``
+    (:data:`LR_SCHEDULES`), with the warm-up ``warmup`` scaled to the dataset."""
+    if schedule == "coco-epochs":
+        return vaswani_lr(step * PAPER_WARMUP / warmup, d_model, PAPER_WARMUP)
+    if schedule == "scaled-warmup":
+        return vaswani_lr(step, d_model, warmup)
+    raise ValueError(f"lr schedule {schedule!r}: expected one of {', '.join(LR_SCHEDULES)}")
 
 
 @torch.no_grad()
@@ -398,4 +423,5 @@ def scst_loss(model: CaptionTransformer, memory: torch.Tensor, padding: torch.Te
 
 
 __all__ = ["BOS", "EOS", "PAD", "UNK", "Backbone", "CaptionTransformer", "CaptionerConfig", "DecodeCache", "Vocabulary",
-           "beam_search", "regions", "scst_loss", "sequence_logp", "sinusoid", "vaswani_lr", "xe_loss"]
+           "beam_search", "regions", "scst_loss", "sequence_logp", "sinusoid", "vaswani_lr", "xe_loss", "xe_lr",
+           "LR_SCHEDULES", "PAPER_WARMUP"]
