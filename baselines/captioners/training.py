@@ -41,7 +41,6 @@ from torch.nn import functional as F
 from baselines.captioners.dataset import RESOLUTION, ViewRenderer, load
 from baselines.captioners.house_captions import ROOM_WORDS
 from baselines.captioners.transformer_model import (
-    LR_SCHEDULES,
     PAD,
     Backbone,
     CaptionerConfig,

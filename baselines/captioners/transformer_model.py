@@ -422,6 +422,24 @@ def scst_loss(model: CaptionTransformer, memory: torch.Tensor, padding: torch.Te
     return -(advantage.detach() * logp).mean()
 
 
-__all__ = ["BOS", "EOS", "PAD", "UNK", "Backbone", "CaptionTransformer", "CaptionerConfig", "DecodeCache", "Vocabulary",
-           "beam_search", "regions", "scst_loss", "sequence_logp", "sinusoid", "vaswani_lr", "xe_loss", "xe_lr",
-           "LR_SCHEDULES", "PAPER_WARMUP"]
+__all__ = [
+    "BOS",
+    "EOS",
+    "LR_SCHEDULES",
+    "PAD",
+    "PAPER_WARMUP",
+    "UNK",
+    "Backbone",
+    "CaptionTransformer",
+    "CaptionerConfig",
+    "DecodeCache",
+    "Vocabulary",
+    "beam_search",
+    "regions",
+    "scst_loss",
+    "sequence_logp",
+    "sinusoid",
+    "vaswani_lr",
+    "xe_loss",
+    "xe_lr",
+]
