@@ -42,6 +42,7 @@ from baselines.captioners.dataset import RESOLUTION, ViewRenderer, load
 from baselines.captioners.house_captions import ROOM_WORDS
 from baselines.captioners.transformer_model import (
     PAD,
+    PAPER_WARMUP,
     Backbone,
     CaptionerConfig,
     CaptionTransformer,
@@ -55,7 +56,7 @@ from baselines.captioners.transformer_model import (
 from ex2_gym.metrics.ngrams import CiderD, bleu
 
 ROOMS: tuple[str, ...] = tuple(ROOM_WORDS)
-COCO_WARMUP_EPOCHS = 10_000 / (113_287 * 5 / 50)  # Vaswani's warm-up on COCO Karpathy train, batch 50
+COCO_WARMUP_EPOCHS = PAPER_WARMUP / (113_287 * 5 / 50)  # Vaswani's warm-up on COCO Karpathy train, batch 50
 
 
 class TrainingError(ValueError):
