@@ -105,7 +105,7 @@ def test_the_export_loads_as_a_captioner_and_refuses_tampering(trained, tmp_path
     from baselines.captioners.transformer import make_captioner
     from ex2_gym.captioning import CaptionerError, View
 
-    _, _, _, out = trained
+    root, _, _, out = trained
     cap = make_captioner(layers=1, checkpoint=str(out), beam=3)
     rgb = np.random.default_rng(0).integers(0, 256, (2, *cap.resolution[::-1], 3), dtype=np.uint8)
     texts = cap.describe([View(r) for r in rgb])
@@ -114,7 +114,8 @@ def test_the_export_loads_as_a_captioner_and_refuses_tampering(trained, tmp_path
     assert manifest["layers"] == 1 and manifest["training"]["commands"][-1].startswith("ex2-captions export")
     # the train command names the arguments that differ from the defaults; the steps of each phase
     train = manifest["training"]["commands"][-2]
-    assert train == "ex2-captions train --layers 1 --xe-epochs 1 --limit-views 30", train
+    assert train == f"ex2-captions train --layers 1 --xe-epochs 1 --limit-views 30 --root {root}", train
+    assert manifest["training"]["commands"][-1] == f"ex2-captions export --layers 1 --root {root} -o {out}"
     assert manifest["training"]["lr_schedule"] == "coco-epochs"
     assert manifest["training"]["peak_lr"] == pytest.approx(512 ** -0.5 * 10_000 ** -0.5)
     steps = json.loads((out.parents[1] / "captioner-L1" / "run.json").read_text())["steps_per_epoch"]
@@ -190,3 +191,21 @@ def test_evaluate_scores_a_captioner_on_held_out_views(trained, tmp_path, capsys
     with pytest.raises(SystemExit):
         captions(["evaluate", "--captioner", "baselines.captioners.oracle", "--dataset", data, "--split", "test"])
     assert "--split 'test'" in capsys.readouterr().err
+
+
+def test_each_shipped_manifest_names_the_command_that_reproduces_it():
+    """A reader reruns a manifest's train command to get its model: the schedule and steps it ran."""
+    from baselines.captioners.training import CaptionArgs
+    from baselines.captioners.transformer_model import LR_SCHEDULES
+    from baselines.policy import CHECKPOINTS
+
+    manifests = sorted(CHECKPOINTS.glob("captioner-L*.json"))
+    assert manifests
+    for path in manifests:
+        training = json.loads(path.read_text())["training"]
+        train = next(c for c in training["commands"] if c.startswith("ex2-captions train"))
+        assert training["lr_schedule"] in LR_SCHEDULES, path
+        named = f"--lr-schedule {training['lr_schedule']}" in train
+        assert named == (training["lr_schedule"] != CaptionArgs().lr_schedule), (path, train)
+        steps = training["xe_steps"] + training["scst_steps"]  # every epoch, XE or SCST, is one pass over the views
+        assert training["scst_steps"] > 0 and steps % training["epochs"] == 0, path
