@@ -105,7 +105,7 @@ def test_the_export_loads_as_a_captioner_and_refuses_tampering(trained, tmp_path
     from baselines.captioners.transformer import make_captioner
     from ex2_gym.captioning import CaptionerError, View
 
-    root, _, _, out = trained
+    _, _, _, out = trained
     cap = make_captioner(layers=1, checkpoint=str(out), beam=3)
     rgb = np.random.default_rng(0).integers(0, 256, (2, *cap.resolution[::-1], 3), dtype=np.uint8)
     texts = cap.describe([View(r) for r in rgb])
@@ -114,8 +114,9 @@ def test_the_export_loads_as_a_captioner_and_refuses_tampering(trained, tmp_path
     assert manifest["layers"] == 1 and manifest["training"]["commands"][-1].startswith("ex2-captions export")
     # the train command names the arguments that differ from the defaults; the steps of each phase
     train = manifest["training"]["commands"][-2]
-    assert train == f"ex2-captions train --layers 1 --xe-epochs 1 --limit-views 30 --root {root}", train
-    assert manifest["training"]["commands"][-1] == f"ex2-captions export --layers 1 --root {root} -o {out}"
+    # --root is where the run was stored, not how it was made: the commands reproduce it in the default one
+    assert train == "ex2-captions train --layers 1 --xe-epochs 1 --limit-views 30", train
+    assert manifest["training"]["commands"][-1] == f"ex2-captions export --layers 1 -o {out}"
     assert manifest["training"]["lr_schedule"] == "coco-epochs"
     assert manifest["training"]["peak_lr"] == pytest.approx(512 ** -0.5 * 10_000 ** -0.5)
     steps = json.loads((out.parents[1] / "captioner-L1" / "run.json").read_text())["steps_per_epoch"]
@@ -157,9 +158,17 @@ def test_without_options_the_2_layer_captioner_loads_whatever_else_is_there(trai
     assert make_captioner(layers=1).manifest["layers"] == 1
     with pytest.raises(CaptionerError, match="not found"):
         make_captioner(layers=3)  # not exported here
-    shutil.copy(out.with_suffix(".json"), tmp_path / "captioner-L3.json")  # a manifest without its weights
-    with pytest.raises(CaptionerError, match=r"only its manifest captioner-L3\.json .* make them with LAYERS=1 "):
-        make_captioner(layers=3)
+    # a manifest without its weights names what makes them: the script for a layer count's own file,
+    # else (an ablation, another name) the manifest's commands
+    shutil.copy(out.with_suffix(".json"), tmp_path / "captioner-L1-other.json")
+    with pytest.raises(CaptionerError, match=r"only its manifest captioner-L1-other\.json .* make them with the "
+                                             r"commands in its manifest: ex2-captions build && .* && ex2-captions "
+                                             r"train --layers 1 --xe-epochs 1"):
+        make_captioner(checkpoint=str(tmp_path / "captioner-L1-other.pt"))
+    (tmp_path / "captioner-L1.pt").unlink()
+    with pytest.raises(CaptionerError, match=r"only its manifest captioner-L1\.json .* make them with LAYERS=1 "
+                                             r"baselines/checkpoints/train_captioners\.sh"):
+        make_captioner(layers=1)
     for suffix in (".pt", ".json"):  # a deeper model beside it does not become the default
         shutil.copy(out.with_suffix(suffix), tmp_path / f"captioner-L6{suffix}")
     with pytest.raises(CaptionerError, match="the default 2-layer captioner is not there"):

@@ -457,7 +457,6 @@ def export_captioner(a: CaptionArgs, out: Path) -> Path:
         f" --{k.replace('_', '-')} {run_args[k]}" for k in ("seed", "xe_epochs", "scst_epochs", "views_per_batch",
                                                              "limit_views", "lr_schedule")
         if k in run_args and run_args[k] != getattr(defaults, k))
-    at = f" --root {a.root}" if a.root != defaults.root else ""
     xe_epochs = int(run_args.get("xe_epochs", defaults.xe_epochs))
     manifest = {"format": CAPTIONER_FORMAT, "version": CAPTIONER_VERSION, "layers": a.layers,
                 "config": meta["config"], "vocabulary": meta["vocabulary"], "rooms": list(ROOMS),
@@ -471,8 +470,8 @@ def export_captioner(a: CaptionArgs, out: Path) -> Path:
                              "val": meta.get("val", []), "backbone_wall_s": round(backbone_meta["wall_s"], 1),
                              "backbone_epochs": backbone_meta.get("epochs"),
                              "commands": ["ex2-captions build", "ex2-captions backbone", "ex2-captions regions",
-                                          train + at,
-                                          f"ex2-captions export --layers {a.layers}{at} -o {out}"]}}
+                                          train,
+                                          f"ex2-captions export --layers {a.layers} -o {out}"]}}
     out.with_suffix(".json").write_text(json.dumps(manifest, indent=1) + "\n")
     return out
 

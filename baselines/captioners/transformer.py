@@ -45,10 +45,16 @@ class TransformerCaptioner:
 
         manifest_path = path.with_suffix(".json")
         if manifest_path.is_file() and not path.is_file():
-            layers = json.loads(manifest_path.read_text()).get("layers")
+            from baselines.policy import CHECKPOINTS
+
+            made = json.loads(manifest_path.read_text())
+            layers = made.get("layers")
+            how = (f"LAYERS={layers} baselines/checkpoints/train_captioners.sh"
+                   if path == CHECKPOINTS / f"captioner-L{layers}.pt"
+                   else "the commands in its manifest: " + " && ".join(made.get("training", {}).get("commands", [])))
             raise CaptionerError(f"{path}: not here, only its manifest {manifest_path.name} (the {layers}-layer "
-                                 "weights are not shipped, to keep the checkout small); make them with "
-                                 f"LAYERS={layers} baselines/checkpoints/train_captioners.sh, or pass checkpoint=PATH")
+                                 f"weights are not shipped, to keep the checkout small); make them with {how}, "
+                                 "or pass checkpoint=PATH")
         if not path.is_file() or not manifest_path.is_file():
             raise CaptionerError(f"{path}: captioner weights or their manifest {manifest_path.name} not found; export "
                                  "one with ex2-captions export")
