@@ -3,7 +3,8 @@
 # poses in each of the 18 test houses), each run packed into a submission and replayed by the
 # scoring script, which publishes it (rows marked `replayed`); then Table II: the shipped eX²
 # agent with each reference captioner and each shipped Transformer captioner
-# (baselines/checkpoints/captioner-L<N>.pt, row ex2+transformer-L<N>). Every step resumes when
+# (baselines/checkpoints/captioner-L<N>.pt, row ex2+transformer-L<N>; an ablation
+# captioner-L<N>-<what differs>.pt, row ex2+transformer-L<N>-<what differs>). Every step resumes when
 # the script is run again.
 #   WORKERS=2 SET=test-216 benchmark/make_board.sh
 #   ROWS="random spin" benchmark/make_board.sh    # only these rows (names as below)
@@ -32,7 +33,8 @@ for cap in oracle constant noun_list; do
 done
 for weights in baselines/checkpoints/captioner-L*.pt; do
   [ -e "$weights" ] || continue
-  layers=${weights##*captioner-L}; layers=${layers%.pt}
-  row "ex2+transformer-L$layers" --agent baselines.ex2 --captioner baselines.captioners.transformer \
-    --captioner-option "layers=$layers"
+  tag=${weights##*captioner-L}; tag=${tag%.pt}  # 3, or 3-coco-epochs for an ablation (its own file)
+  if [[ "$tag" =~ ^[0-9]+$ ]]; then option="layers=$tag"; else option="checkpoint=$weights"; fi
+  row "ex2+transformer-L$tag" --agent baselines.ex2 --captioner baselines.captioners.transformer \
+    --captioner-option "$option"
 done
