@@ -50,7 +50,7 @@ class TransformerCaptioner:
             made = json.loads(manifest_path.read_text())
             layers = made.get("layers")
             how = (f"LAYERS={layers} baselines/checkpoints/train_captioners.sh"
-                   if path == CHECKPOINTS / f"captioner-L{layers}.pt"
+                   if path.resolve() == (CHECKPOINTS / f"captioner-L{layers}.pt").resolve()
                    else "the commands in its manifest: " + " && ".join(made.get("training", {}).get("commands", [])))
             raise CaptionerError(f"{path}: not here, only its manifest {manifest_path.name} (the {layers}-layer "
                                  f"weights are not shipped, to keep the checkout small); make them with {how}, "
