@@ -101,6 +101,45 @@ def test_between_the_phases_the_state_is_the_weights_alone_and_resumes(trained, 
     assert len(json.loads((fresh / "captioner-L1" / "run.json").read_text())["val"]) == 2
 
 
+def test_sigterm_saves_the_batch_in_progress_and_the_same_command_resumes(trained, tmp_path, monkeypatch, capsys):
+    """A session's end (SIGTERM) or Ctrl-C mid-epoch loses nothing: the loop finishes its batch,
+    writes the checkpoint there, exits with the signal's shell code and names how to resume."""
+    import os
+    import shutil
+    import signal
+
+    import torch
+
+    from baselines.captioners import training
+
+    root, common, small, _ = trained
+    fresh = tmp_path / "cap"
+    fresh.mkdir()
+    shutil.copy(root / "regions.pt", fresh / "regions.pt")
+    args = [a if a != str(root) else str(fresh) for a in common]
+    real, calls = training.xe_loss, []
+
+    def terminated_in_the_second_batch(*a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return real(*a, **k)
+
+    before = signal.getsignal(signal.SIGTERM)
+    monkeypatch.setattr(training, "xe_loss", terminated_in_the_second_batch)
+    with pytest.raises(SystemExit) as stopped:
+        captions(["train", *args, *small])
+    assert stopped.value.code == 128 + signal.SIGTERM
+    assert "rerun the same command to resume" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGTERM) == before  # the handler lives only as long as the loop
+    state = torch.load(fresh / "captioner-L1" / "checkpoint.pt", weights_only=True)
+    assert (state["epoch"], state["pos"], state["step"]) == (0, 2, 2) and state["optimizer"] is not None
+    monkeypatch.setattr(training, "xe_loss", real)
+    assert captions(["train", *args, *small]) == 0
+    state = torch.load(fresh / "captioner-L1" / "checkpoint.pt", weights_only=True)
+    assert state["epoch"] == 2 and state["step"] == 3  # the XE epoch's 3 batches, none twice
+
+
 def test_the_export_loads_as_a_captioner_and_refuses_tampering(trained, tmp_path):
     from baselines.captioners.transformer import make_captioner
     from ex2_gym.captioning import CaptionerError, View

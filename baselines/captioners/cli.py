@@ -94,6 +94,7 @@ def _train(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     from baselines.captioners.training import (
         CaptionArgs,
         TrainingError,
+        TrainingStopped,
         compute_regions,
         export_captioner,
         train_backbone,
@@ -118,6 +119,8 @@ def _train(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
             print(f"wrote {export_captioner(a, args.out)}")
     except (DatasetError, TrainingError, FileNotFoundError) as exc:
         parser.exit(2, f"ex2-captions: error: {exc}\n")
+    except TrainingStopped as exc:  # the shell's code for a process ended by that signal
+        parser.exit(128 + exc.signum, f"ex2-captions: {exc}\n")
     return 0
 
 

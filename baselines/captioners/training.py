@@ -15,8 +15,10 @@
 
 Every phase folder holds ``run.json`` (the arguments: a rerun with other arguments is
 refused, naming them), ``progress.csv``, a ``checkpoint.pt`` written every
-``checkpoint_every_s`` seconds and at the end of each epoch (weights and plain values, read
-back with ``weights_only=True``); rerunning the same command resumes. The checkpoint at the
+``checkpoint_every_s`` seconds, at the end of each epoch and when the run is stopped with
+SIGINT (Ctrl-C) or SIGTERM (after the batch in progress; a second signal stops at once),
+weights and plain values read back with ``weights_only=True``; rerunning the same command
+resumes. The checkpoint at the
 end of the cross-entropy epochs holds the weights without Adam's moments (SCST starts a new
 Adam), a third of the size of the others, so that a captioner too large to carry mid-phase
 can go to another machine between its two phases.
@@ -24,12 +26,17 @@ can go to another machine between its two phases.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import json
 import math
 import os
+import signal
+import sys
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -61,6 +68,15 @@ COCO_WARMUP_EPOCHS = PAPER_WARMUP / (113_287 * 5 / 50)  # Vaswani's warm-up on C
 
 class TrainingError(ValueError):
     """A run that cannot start or resume: names the folder, the argument and the fix."""
+
+
+class TrainingStopped(Exception):  # noqa: N818 (not an error: the run stopped as asked)
+    """A run stopped by SIGINT or SIGTERM after writing its checkpoint; the same command resumes it."""
+
+    def __init__(self, folder: Path, signum: int) -> None:
+        super().__init__(f"{signal.Signals(signum).name}: stopped after saving {folder / 'checkpoint.pt'}; "
+                         "rerun the same command to resume")
+        self.signum = signum
 
 
 @dataclass
@@ -120,6 +136,32 @@ def _save(folder: Path, state: dict[str, Any], meta: dict[str, Any]) -> None:
     torch.save(state, tmp)
     os.replace(tmp, folder / "checkpoint.pt")
     (folder / "run.json").write_text(json.dumps(meta, indent=1) + "\n")
+
+
+@contextlib.contextmanager
+def _stop_requests() -> Iterator[list[int]]:
+    """Within the block, SIGINT and SIGTERM append their number to the yielded list instead of
+    killing the process, so that the loop saves its checkpoint after the batch in progress; a
+    second signal raises :class:`KeyboardInterrupt` at once. Outside the main thread (where
+    handlers cannot be installed) the list stays empty and signals act as usual."""
+    received: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield received
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        if received:
+            raise KeyboardInterrupt
+        received.append(signum)
+        print(f"\n{signal.Signals(signum).name}: saving a checkpoint after this batch "
+              "(signal again to stop without saving)", file=sys.stderr, flush=True)
+
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield received
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
 
 
 def _resume(folder: Path) -> dict[str, Any] | None:
@@ -208,39 +250,43 @@ def train_backbone(a: CaptionArgs) -> Path:
     val = render_split(doc, "val", a.limit_views)
     n, bs = len(train["rgb"]), 32
     t0, last = time.perf_counter(), time.perf_counter()
-    while epoch < a.backbone_epochs:
-        order = np.random.default_rng(a.seed + epoch).permutation(n)
-        model.train()
-        bar = tqdm(total=n, initial=pos, desc=f"backbone epoch {epoch + 1}/{a.backbone_epochs}", unit="view")
-        while pos < n:
-            idx = order[pos:pos + bs]
-            rgb = torch.as_tensor(train["rgb"][idx]).to(dev)
-            cat = torch.as_tensor(train["category"][idx]).to(dev)
-            if np.random.default_rng(a.seed * 7919 + epoch * 100_003 + pos).random() < 0.5:
-                rgb, cat = rgb.flip(2), cat.flip(2)
-            seg, room_logits = model(rgb)
-            loss = F.cross_entropy(seg, cat, ignore_index=0) + F.cross_entropy(
-                room_logits, torch.as_tensor(train["room"][idx]).to(dev), ignore_index=-1)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            pos += len(idx)
-            bar.update(len(idx))
-            bar.set_postfix(loss=f"{float(loss.detach()):.3f}")
-            if time.perf_counter() - last > a.checkpoint_every_s:
-                meta["wall_s"] += time.perf_counter() - last
-                last = time.perf_counter()
-                _save(folder, {"model": _cpu(model.state_dict()), "optimizer": opt.state_dict(), "epoch": epoch,
-                               "pos": pos}, meta)
-        bar.close()
-        epoch, pos = epoch + 1, 0
-        acc, room_acc = _backbone_accuracy(model, val)
-        meta["wall_s"] += time.perf_counter() - last
-        last = time.perf_counter()
-        _log(folder, {"epoch": epoch, "wall_s": round(meta["wall_s"], 1), "loss": round(float(loss.detach()), 4),
-                      "val_pixel_accuracy": round(acc, 4), "val_room_accuracy": round(room_acc, 4)})
-        _save(folder, {"model": _cpu(model.state_dict()), "optimizer": opt.state_dict(), "epoch": epoch, "pos": 0},
-              meta)
+    with _stop_requests() as stop:
+        while epoch < a.backbone_epochs:
+            order = np.random.default_rng(a.seed + epoch).permutation(n)
+            model.train()
+            bar = tqdm(total=n, initial=pos, desc=f"backbone epoch {epoch + 1}/{a.backbone_epochs}", unit="view")
+            while pos < n:
+                idx = order[pos:pos + bs]
+                rgb = torch.as_tensor(train["rgb"][idx]).to(dev)
+                cat = torch.as_tensor(train["category"][idx]).to(dev)
+                if np.random.default_rng(a.seed * 7919 + epoch * 100_003 + pos).random() < 0.5:
+                    rgb, cat = rgb.flip(2), cat.flip(2)
+                seg, room_logits = model(rgb)
+                loss = F.cross_entropy(seg, cat, ignore_index=0) + F.cross_entropy(
+                    room_logits, torch.as_tensor(train["room"][idx]).to(dev), ignore_index=-1)
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                pos += len(idx)
+                bar.update(len(idx))
+                bar.set_postfix(loss=f"{float(loss.detach()):.3f}")
+                if stop or time.perf_counter() - last > a.checkpoint_every_s:
+                    meta["wall_s"] += time.perf_counter() - last
+                    last = time.perf_counter()
+                    _save(folder, {"model": _cpu(model.state_dict()), "optimizer": opt.state_dict(), "epoch": epoch,
+                                   "pos": pos}, meta)
+                    if stop:
+                        bar.close()
+                        raise TrainingStopped(folder, stop[0])
+            bar.close()
+            epoch, pos = epoch + 1, 0
+            acc, room_acc = _backbone_accuracy(model, val)
+            meta["wall_s"] += time.perf_counter() - last
+            last = time.perf_counter()
+            _log(folder, {"epoch": epoch, "wall_s": round(meta["wall_s"], 1), "loss": round(float(loss.detach()), 4),
+                          "val_pixel_accuracy": round(acc, 4), "val_room_accuracy": round(room_acc, 4)})
+            _save(folder, {"model": _cpu(model.state_dict()), "optimizer": opt.state_dict(), "epoch": epoch, "pos": 0},
+                  meta)
     torch.save(_cpu(model.state_dict()), folder / "backbone.pt")
     meta |= {"epochs": epoch, "views": n, "elapsed_this_call_s": round(time.perf_counter() - t0, 1),
              "sha256": sha256(folder / "backbone.pt")}
@@ -375,63 +421,67 @@ def train_captioner(a: CaptionArgs) -> Path:
     va = {k: v[: a.limit_views or None] for k, v in data["val"].items()}
     total_epochs = a.xe_epochs + a.scst_epochs
     last = time.perf_counter()
-    while epoch < total_epochs:
-        scst = epoch >= a.xe_epochs
-        if scst and not any(g.get("scst") for g in opt.param_groups):
-            opt = torch.optim.Adam(model.parameters(), lr=5e-6)
-            for g in opt.param_groups:
-                g["scst"] = True
-        batches = _batches(len(train_refs), a.views_per_batch, a.seed + epoch)
-        bar = tqdm(total=len(batches), initial=pos, desc=f"L{a.layers} {'scst' if scst else 'xe'} epoch "
-                   f"{epoch + 1}/{total_epochs}", unit="batch")
-        model.train()
-        for b in range(pos, len(batches)):
-            idx = torch.as_tensor(batches[b])
-            f, g = tr["features"][idx].float().to(dev), tr["geometry"][idx].float().to(dev)
-            p = tr["padding"][idx].to(dev)
-            memory = model.encode(f, g, p)
-            if not scst:
-                step += 1
-                for group in opt.param_groups:
-                    group["lr"] = xe_lr(a.lr_schedule, step, cfg.d_model, warmup)
-                refs = [r for i in idx.tolist() for r in train_refs[i][:5]]
-                per = [min(5, len(train_refs[i])) for i in idx.tolist()]
-                rows = torch.arange(len(per)).repeat_interleave(torch.tensor(per)).to(dev)  # each view's references
-                loss = xe_loss(model, memory, p, _tokens(vocab, refs, cfg.max_len).to(dev), rows)
-                shown = {"loss": float(loss.detach())}
-            else:
-                model.eval()
-                beams, _ = beam_search(model, memory.detach(), p, beam=5)
-                model.train()
-                texts = [[vocab.decode(t.tolist()) for t in view] for view in beams]
-                rewards = torch.tensor([[scorer.score(c, train_refs[i]) for c in view]
-                                        for i, view in zip(idx.tolist(), texts)], device=dev)
-                loss = scst_loss(model, memory, p, beams, rewards)
-                shown = {"reward": float(rewards.mean())}
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            bar.update(1)
-            bar.set_postfix({k: f"{v:.3f}" for k, v in shown.items()})
-            if time.perf_counter() - last > a.checkpoint_every_s:
-                meta["wall_s"] += time.perf_counter() - last
-                last = time.perf_counter()
-                _save(folder, {"model": _cpu(model.state_dict()), "optimizer": opt.state_dict(), "epoch": epoch,
-                               "pos": b + 1, "step": step}, meta)
-        bar.close()
-        epoch, pos = epoch + 1, 0
-        scores = evaluate(model, vocab, va, val_refs)
-        meta["wall_s"] += time.perf_counter() - last
-        last = time.perf_counter()
-        _log(folder, {"epoch": epoch, "phase": "scst" if scst else "xe", "step": step,
-                      "wall_s": round(meta["wall_s"], 1), **{k: round(v, 4) for k, v in shown.items()},
-                      "val_cider_d": round(scores["cider_d"], 4), "val_bleu4": round(scores["bleu4"], 4)})
-        meta.setdefault("val", []).append({"epoch": epoch, "cider_d": scores["cider_d"], "bleu4": scores["bleu4"]})
-        # at the end of cross-entropy the state is the weights alone (a third of the size, so that
-        # it can travel to another machine between the phases): SCST starts with a new Adam
-        _save(folder, {"model": _cpu(model.state_dict()),
-                       "optimizer": None if epoch == a.xe_epochs else opt.state_dict(), "epoch": epoch, "pos": 0,
-                       "step": step}, meta)
+    with _stop_requests() as stop:
+        while epoch < total_epochs:
+            scst = epoch >= a.xe_epochs
+            if scst and not any(g.get("scst") for g in opt.param_groups):
+                opt = torch.optim.Adam(model.parameters(), lr=5e-6)
+                for g in opt.param_groups:
+                    g["scst"] = True
+            batches = _batches(len(train_refs), a.views_per_batch, a.seed + epoch)
+            bar = tqdm(total=len(batches), initial=pos, desc=f"L{a.layers} {'scst' if scst else 'xe'} epoch "
+                       f"{epoch + 1}/{total_epochs}", unit="batch")
+            model.train()
+            for b in range(pos, len(batches)):
+                idx = torch.as_tensor(batches[b])
+                f, g = tr["features"][idx].float().to(dev), tr["geometry"][idx].float().to(dev)
+                p = tr["padding"][idx].to(dev)
+                memory = model.encode(f, g, p)
+                if not scst:
+                    step += 1
+                    for group in opt.param_groups:
+                        group["lr"] = xe_lr(a.lr_schedule, step, cfg.d_model, warmup)
+                    refs = [r for i in idx.tolist() for r in train_refs[i][:5]]
+                    per = [min(5, len(train_refs[i])) for i in idx.tolist()]
+                    rows = torch.arange(len(per)).repeat_interleave(torch.tensor(per)).to(dev)  # each view's references
+                    loss = xe_loss(model, memory, p, _tokens(vocab, refs, cfg.max_len).to(dev), rows)
+                    shown = {"loss": float(loss.detach())}
+                else:
+                    model.eval()
+                    beams, _ = beam_search(model, memory.detach(), p, beam=5)
+                    model.train()
+                    texts = [[vocab.decode(t.tolist()) for t in view] for view in beams]
+                    rewards = torch.tensor([[scorer.score(c, train_refs[i]) for c in view]
+                                            for i, view in zip(idx.tolist(), texts)], device=dev)
+                    loss = scst_loss(model, memory, p, beams, rewards)
+                    shown = {"reward": float(rewards.mean())}
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                bar.update(1)
+                bar.set_postfix({k: f"{v:.3f}" for k, v in shown.items()})
+                if stop or time.perf_counter() - last > a.checkpoint_every_s:
+                    meta["wall_s"] += time.perf_counter() - last
+                    last = time.perf_counter()
+                    _save(folder, {"model": _cpu(model.state_dict()), "optimizer": opt.state_dict(), "epoch": epoch,
+                                   "pos": b + 1, "step": step}, meta)
+                    if stop:
+                        bar.close()
+                        raise TrainingStopped(folder, stop[0])
+            bar.close()
+            epoch, pos = epoch + 1, 0
+            scores = evaluate(model, vocab, va, val_refs)
+            meta["wall_s"] += time.perf_counter() - last
+            last = time.perf_counter()
+            _log(folder, {"epoch": epoch, "phase": "scst" if scst else "xe", "step": step,
+                          "wall_s": round(meta["wall_s"], 1), **{k: round(v, 4) for k, v in shown.items()},
+                          "val_cider_d": round(scores["cider_d"], 4), "val_bleu4": round(scores["bleu4"], 4)})
+            meta.setdefault("val", []).append({"epoch": epoch, "cider_d": scores["cider_d"], "bleu4": scores["bleu4"]})
+            # at the end of cross-entropy the state is the weights alone (a third of the size, so that
+            # it can travel to another machine between the phases): SCST starts with a new Adam
+            _save(folder, {"model": _cpu(model.state_dict()),
+                           "optimizer": None if epoch == a.xe_epochs else opt.state_dict(), "epoch": epoch, "pos": 0,
+                           "step": step}, meta)
     return folder
 
 
