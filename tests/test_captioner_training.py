@@ -67,20 +67,25 @@ def test_phases_log_validation_scores_and_resume(trained, capsys):
     assert "--device 'tpu': expected auto, cpu, cuda or cuda:N" in capsys.readouterr().err
 
 
-def test_between_the_phases_the_state_is_the_weights_alone_and_resumes(trained, tmp_path, monkeypatch):
-    """The checkpoint after cross-entropy (what travels between machines) holds no optimiser
-    state; training goes on from it into SCST and ends as an uninterrupted run does."""
+def _fresh_root(trained, tmp_path):
+    """A root holding only the trained fixture's regions, and the common arguments pointing at it."""
     import shutil
-
-    import torch
-
-    from baselines.captioners import training
 
     root, common, small, _ = trained
     fresh = tmp_path / "cap"
     fresh.mkdir()
     shutil.copy(root / "regions.pt", fresh / "regions.pt")
-    args = [a if a != str(root) else str(fresh) for a in common]
+    return fresh, [a if a != str(root) else str(fresh) for a in common], small
+
+
+def test_between_the_phases_the_state_is_the_weights_alone_and_resumes(trained, tmp_path, monkeypatch):
+    """The checkpoint after cross-entropy (what travels between machines) holds no optimiser
+    state; training goes on from it into SCST and ends as an uninterrupted run does."""
+    import torch
+
+    from baselines.captioners import training
+
+    fresh, args, small = _fresh_root(trained, tmp_path)
     real, calls = training.evaluate, []
 
     def stop_after_cross_entropy(*a, **k):  # the session ends during the SCST epoch's validation
@@ -105,18 +110,13 @@ def test_sigterm_saves_the_batch_in_progress_and_the_same_command_resumes(traine
     """A session's end (SIGTERM) or Ctrl-C mid-epoch loses nothing: the loop finishes its batch,
     writes the checkpoint there, exits with the signal's shell code and names how to resume."""
     import os
-    import shutil
     import signal
 
     import torch
 
     from baselines.captioners import training
 
-    root, common, small, _ = trained
-    fresh = tmp_path / "cap"
-    fresh.mkdir()
-    shutil.copy(root / "regions.pt", fresh / "regions.pt")
-    args = [a if a != str(root) else str(fresh) for a in common]
+    fresh, args, small = _fresh_root(trained, tmp_path)
     real, calls = training.xe_loss, []
 
     def terminated_in_the_second_batch(*a, **k):
