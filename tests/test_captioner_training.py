@@ -140,6 +140,90 @@ def test_sigterm_saves_the_batch_in_progress_and_the_same_command_resumes(traine
     assert state["epoch"] == 2 and state["step"] == 3  # the XE epoch's 3 batches, none twice
 
 
+def test_a_packed_checkpoint_resumes_with_adams_moments_re_estimated(trained, tmp_path, monkeypatch, capsys):
+    """``ex2-captions pack`` (what carries a run mid-phase to another machine): the same command
+    resumes from it, re-estimates Adam's moments without moving the weights, trains no batch
+    twice, and the carry is written into run.json and the export's manifest."""
+    import os
+    import signal
+
+    import torch
+
+    from baselines.captioners import training
+
+    fresh, args, small = _fresh_root(trained, tmp_path)
+    real, calls = training.xe_loss, []
+
+    def terminated_in_the_second_batch(*a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return real(*a, **k)
+
+    monkeypatch.setattr(training, "xe_loss", terminated_in_the_second_batch)
+    with pytest.raises(SystemExit):
+        captions(["train", *args, *small])
+    monkeypatch.setattr(training, "xe_loss", real)
+    checkpoint = fresh / "captioner-L1" / "checkpoint.pt"
+    before = checkpoint.stat().st_size
+    assert captions(["pack", str(checkpoint), "-o", str(checkpoint)]) == 0
+    assert "the same training command resumes from it" in capsys.readouterr().out
+    assert checkpoint.stat().st_size < before / 4
+    packed = torch.load(checkpoint, weights_only=True)
+    moved = []
+    real_reestimate = training.reestimate_moments
+
+    def watched(opt, losses):
+        weights = [p.detach().clone() for g in opt.param_groups for p in g["params"]]
+        real_reestimate(opt, losses)
+        moved.append(any(not torch.equal(w, p) for w, p in zip(weights, (p for g in opt.param_groups
+                                                                        for p in g["params"]))))
+        assert all("exp_avg_sq" in opt.state[p] for g in opt.param_groups for p in g["params"] if p.grad is not None)
+
+    monkeypatch.setattr(training, "reestimate_moments", watched)
+    assert captions(["train", *args, *small]) == 0
+    assert moved == [False]  # once, before the first step after the carry, and the weights stayed
+    state = torch.load(checkpoint, weights_only=True)
+    assert state["epoch"] == 2 and state["step"] == 3 and "packed" not in state  # the XE epoch's 3 batches
+    carried = json.loads((fresh / "captioner-L1" / "run.json").read_text())["carried"]
+    assert carried == [{"epoch": packed["epoch"], "pos": 2, "step": 2, "weights": "float16",
+                        "moments_reestimated_on_batches": 3}]  # at most an epoch's batches
+    import shutil
+
+    shutil.copytree(trained[0] / "backbone", fresh / "backbone")  # what the export bundles
+    out = tmp_path / "captioner-L1.pt"
+    assert captions(["export", *args, *small, "-o", str(out)]) == 0
+    assert json.loads(out.with_suffix(".json").read_text())["training"]["carried"] == carried
+    # what is not a captioner's training checkpoint is refused, naming it
+    backbone = trained[0] / "backbone" / "backbone.pt"
+    with pytest.raises(SystemExit) as refused:
+        captions(["pack", str(backbone), "-o", str(tmp_path / "x.pt")])
+    assert refused.value.code == 2
+    err = capsys.readouterr().err
+    assert str(backbone) in err and "not a captioner training checkpoint" in err and not (tmp_path / "x.pt").exists()
+
+
+def test_re_estimating_the_moments_leaves_the_weights_and_learning_rate_alone():
+    import torch
+
+    from baselines.captioners.training import reestimate_moments
+
+    torch.manual_seed(0)
+    layer = torch.nn.Linear(8, 4)
+    opt = torch.optim.Adam(layer.parameters(), lr=3e-4)
+    weights = {k: v.clone() for k, v in layer.state_dict().items()}
+    batches = [torch.randn(5, 8) for _ in range(4)]
+    reestimate_moments(opt, [lambda x=x: layer(x).pow(2).mean() for x in batches])
+    assert all(torch.equal(v, layer.state_dict()[k]) for k, v in weights.items())
+    assert opt.param_groups[0]["lr"] == 3e-4
+    state = opt.state[layer.weight]
+    assert int(state["step"]) == 4 and float(state["exp_avg_sq"].sum()) > 0
+    opt.zero_grad()
+    layer(batches[0]).pow(2).mean().backward()
+    opt.step()  # a first step from empty moments moves every weight by the learning rate; this one, less
+    assert float((layer.weight.detach() - weights["weight"]).abs().mean()) < 3e-4
+
+
 def test_the_export_loads_as_a_captioner_and_refuses_tampering(trained, tmp_path):
     from baselines.captioners.transformer import make_captioner
     from ex2_gym.captioning import CaptionerError, View

@@ -92,10 +92,42 @@ def test_a_state_too_large_for_one_submission_stays_here_and_says_why(tmp_path):
     shutil.copy(SCRIPT, checkpoints / "in_training.sh")
     run = tmp_path / "runs" / "captions" / "captioner-L3"
     run.mkdir(parents=True)
-    (run / "checkpoint.pt").write_bytes(b"x" * 5000)  # mid-phase: weights and Adam's moments
+    (run / "attention-maps.npz").write_bytes(b"x" * 5000)
     (run / "run.json").write_text("{}")
     res = _run(tmp_path, "save", "captions", env=os.environ | {"MAX_BYTES": "4000"})
-    assert res.returncode == 0 and "left out runs/captions/captioner-L3/checkpoint.pt" in res.stderr
-    assert "finish the phase here" in res.stderr
+    assert res.returncode == 0 and "left out runs/captions/captioner-L3/attention-maps.npz" in res.stderr
+    assert "finish its training on this machine" in res.stderr
     kept = checkpoints / "in-training" / "captions" / "captioner-L3"
-    assert (kept / "run.json").exists() and not (kept / "checkpoint.pt").exists()
+    assert (kept / "run.json").exists() and not (kept / "attention-maps.npz").exists()
+
+
+def test_a_captioner_state_mid_phase_travels_packed(tmp_path):
+    """A captioner's checkpoint with Adam's moments (540 MB for 6 layers) goes as float16
+    weights alone, which the training resumes from; what cannot be read is left out, saying so."""
+    import torch
+
+    checkpoints = tmp_path / "baselines" / "checkpoints"
+    checkpoints.mkdir(parents=True)
+    shutil.copy(SCRIPT, checkpoints / "in_training.sh")
+    run = tmp_path / "runs" / "captions" / "captioner-L6"
+    run.mkdir(parents=True)
+    layer = torch.nn.Linear(64, 64)
+    opt = torch.optim.Adam(layer.parameters())
+    layer(torch.randn(2, 64)).sum().backward()
+    opt.step()
+    torch.save({"model": layer.state_dict(), "optimizer": opt.state_dict(), "epoch": 1, "pos": 7, "step": 1227},
+               run / "checkpoint.pt")
+    (run / "run.json").write_text("{}")
+    (tmp_path / "runs" / "captions" / "captioner-L3").mkdir()
+    (tmp_path / "runs" / "captions" / "captioner-L3" / "checkpoint.pt").write_bytes(b"x" * 5000)
+    res = _run(tmp_path, "save", "captions", env=os.environ | {"PACK_BYTES": "4000"})
+    assert res.returncode == 0, res.stderr
+    kept = checkpoints / "in-training" / "captions"
+    state = torch.load(kept / "captioner-L6" / "checkpoint.pt", weights_only=True)
+    assert state["packed"] and state["optimizer"] is None
+    assert (state["epoch"], state["pos"], state["step"]) == (1, 7, 1227)
+    assert state["model"]["weight"].dtype == torch.float16
+    assert torch.equal(state["model"]["weight"], layer.weight.detach().half())
+    assert (kept / "captioner-L6" / "checkpoint.pt").stat().st_size < (run / "checkpoint.pt").stat().st_size
+    assert "left out runs/captions/captioner-L3/checkpoint.pt: it could not be packed" in res.stderr
+    assert not (kept / "captioner-L3" / "checkpoint.pt").exists()

@@ -6,6 +6,7 @@
     ex2-captions regions                                                regions of every view (frozen backbone)
     ex2-captions train --layers 2                                       the Transformer: XE, then SCST
     ex2-captions export --layers 2 -o baselines/checkpoints/captioner-L2.pt
+    ex2-captions pack runs/captions/captioner-L6/checkpoint.pt -o OUT   a checkpoint to carry elsewhere
     ex2-captions evaluate --captioner baselines.captioners.transformer [--split test]
                                                                         a captioner's quality on held-out views
 
@@ -42,6 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     p_eval.add_argument("--limit-views", type=int, default=0, help="only the first N views (0: all)")
     p_eval.add_argument("-o", "--out", type=Path, default=None,
                         help="results JSON (default runs/captions/quality-<captioner>-<split>.json)")
+    p_pack = sub.add_parser("pack", help="a training checkpoint small enough to carry to another machine")
+    p_pack.add_argument("checkpoint", type=Path, help="a captioner run's checkpoint.pt")
+    p_pack.add_argument("-o", "--out", type=Path, required=True, help="the packed checkpoint to write")
     from dataclasses import fields
 
     from baselines.captioners.training import CaptionArgs
@@ -59,6 +63,16 @@ def main(argv: list[str] | None = None) -> int:
     hold_freed_memory()
     if args.command in ("backbone", "regions", "train", "export"):
         return _train(parser, args)
+    if args.command == "pack":
+        from baselines.captioners.training import TrainingError, pack_checkpoint
+
+        try:
+            out = pack_checkpoint(args.checkpoint, args.out)
+        except TrainingError as exc:
+            parser.exit(2, f"ex2-captions: error: {exc}\n")
+        print(f"packed {args.checkpoint} ({args.checkpoint.stat().st_size / 1e6:.0f} MB) -> {out} "
+              f"({out.stat().st_size / 1e6:.0f} MB); the same training command resumes from it")
+        return 0
     if args.command == "evaluate":
         return _evaluate(parser, args)
     if args.command == "build":

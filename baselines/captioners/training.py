@@ -20,8 +20,11 @@ SIGINT (Ctrl-C) or SIGTERM (after the batch in progress; a second signal stops a
 weights and plain values read back with ``weights_only=True``; rerunning the same command
 resumes. The checkpoint at the
 end of the cross-entropy epochs holds the weights without Adam's moments (SCST starts a new
-Adam), a third of the size of the others, so that a captioner too large to carry mid-phase
-can go to another machine between its two phases.
+Adam), a third of the size of the others. Any checkpoint is carried to another machine as
+:func:`pack_checkpoint` writes it (``ex2-captions pack``: float16 weights, no moments, a sixth
+of the size mid-phase); a run resumed from a packed checkpoint in the middle of a phase
+re-estimates Adam's moments on the next batches with the weights held still
+(:func:`reestimate_moments`) and records the carry in ``run.json`` and the export's manifest.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -162,6 +165,55 @@ def _stop_requests() -> Iterator[list[int]]:
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
+
+
+MOMENT_BATCHES = 50
+"""Batches (at most an epoch's) whose gradients re-estimate Adam's moments after a packed checkpoint."""
+
+
+def pack_checkpoint(src: Path, out: Path) -> Path:
+    """Write ``out``: the captioner training checkpoint ``src`` small enough to carry to another
+    machine: its weights in float16 and without Adam's moments (in the middle of a phase a sixth
+    of the size: 90 MB instead of 540 MB for 6 layers), marked ``packed``. Resuming from it,
+    :func:`train_captioner` loads the weights back into float32, re-estimates the moments with
+    :func:`reestimate_moments` before its next step, and writes the carry into ``run.json``
+    (``carried``: where, and on how many batches) and so into the export's manifest."""
+    try:
+        state = torch.load(src, map_location="cpu", weights_only=True)
+    except (OSError, RuntimeError, EOFError) as exc:
+        raise TrainingError(f"{src}: cannot be read as a weights-only checkpoint ({exc}); "
+                            "pass the checkpoint.pt of a captioner run (runs/captions/captioner-L<N>/)") from None
+    keys = {"model", "optimizer", "epoch", "pos", "step"}
+    if not isinstance(state, dict) or not keys <= state.keys():
+        raise TrainingError(f"{src}: not a captioner training checkpoint (it needs {', '.join(sorted(keys))}); "
+                            "pass the checkpoint.pt of a captioner run (runs/captions/captioner-L<N>/)")
+    packed = state | {"model": {k: v.half() if v.is_floating_point() else v for k, v in state["model"].items()},
+                      "optimizer": None, "packed": True}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + f".tmp{os.getpid()}")
+    torch.save(packed, tmp)
+    os.replace(tmp, out)
+    return out
+
+
+def reestimate_moments(opt: torch.optim.Optimizer, losses: list[Callable[[], torch.Tensor]]) -> None:
+    """Rebuild Adam's first and second moments (Kingma & Ba, Alg. 1: m and v) lost with a packed
+    checkpoint: one optimiser step per loss at a learning rate of 0, so that the moments and their
+    bias correction follow those gradients while the weights stay where they are; then the
+    learning rates are put back. Without it the first steps after a carry would move every
+    weight by the full learning rate (m / sqrt(v) = +-1 after one gradient)."""
+    rates = [g["lr"] for g in opt.param_groups]
+    for g in opt.param_groups:
+        g["lr"] = 0.0
+    try:
+        for loss_of in losses:
+            loss = loss_of()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    finally:
+        for g, lr in zip(opt.param_groups, rates):
+            g["lr"] = lr
 
 
 def _resume(folder: Path) -> dict[str, Any] | None:
@@ -411,15 +463,42 @@ def train_captioner(a: CaptionArgs) -> Path:
     opt = torch.optim.Adam(model.parameters(), lr=1.0, betas=(0.9, 0.98))
     state = _resume(folder)
     epoch, pos, step = 0, 0, 0
+    reestimate = False  # a packed checkpoint mid-phase: Adam's moments are re-estimated first
     if state is not None:
-        model.load_state_dict(state["model"])
+        model.load_state_dict(state["model"])  # a packed checkpoint's float16 weights load as float32
         if state["optimizer"] is not None:  # None at the end of cross-entropy: SCST starts a new Adam
             opt.load_state_dict(state["optimizer"])
         epoch, pos, step = int(state["epoch"]), int(state["pos"]), int(state["step"])
+        if state.get("packed"):
+            reestimate = (epoch, pos) != (a.xe_epochs, 0)
+            meta.setdefault("carried", []).append(
+                {"epoch": epoch, "pos": pos, "step": step, "weights": "float16",
+                 "moments_reestimated_on_batches": min(MOMENT_BATCHES, steps_per_epoch) if reestimate else 0})
     scorer = CiderD(train_refs)  # SCST reward: frozen document frequencies
     tr = {k: v[: a.limit_views or None] for k, v in data["train"].items()}
     va = {k: v[: a.limit_views or None] for k, v in data["val"].items()}
     total_epochs = a.xe_epochs + a.scst_epochs
+
+    def batch_loss(idx: torch.Tensor, scst: bool) -> tuple[torch.Tensor, dict[str, float]]:
+        """One batch's loss: teacher-forced cross-entropy over 5 references per view, or the
+        self-critical loss of its 5 beams (the mean reward of a view's beams as the baseline)."""
+        f, g = tr["features"][idx].float().to(dev), tr["geometry"][idx].float().to(dev)
+        p = tr["padding"][idx].to(dev)
+        memory = model.encode(f, g, p)
+        if not scst:
+            refs = [r for i in idx.tolist() for r in train_refs[i][:5]]
+            per = [min(5, len(train_refs[i])) for i in idx.tolist()]
+            rows = torch.arange(len(per)).repeat_interleave(torch.tensor(per)).to(dev)  # each view's references
+            loss = xe_loss(model, memory, p, _tokens(vocab, refs, cfg.max_len).to(dev), rows)
+            return loss, {"loss": float(loss.detach())}
+        model.eval()
+        beams, _ = beam_search(model, memory.detach(), p, beam=5)
+        model.train()
+        texts = [[vocab.decode(t.tolist()) for t in view] for view in beams]
+        rewards = torch.tensor([[scorer.score(c, train_refs[i]) for c in view]
+                                for i, view in zip(idx.tolist(), texts)], device=dev)
+        return scst_loss(model, memory, p, beams, rewards), {"reward": float(rewards.mean())}
+
     last = time.perf_counter()
     with _stop_requests() as stop:
         while epoch < total_epochs:
@@ -432,29 +511,20 @@ def train_captioner(a: CaptionArgs) -> Path:
             bar = tqdm(total=len(batches), initial=pos, desc=f"L{a.layers} {'scst' if scst else 'xe'} epoch "
                        f"{epoch + 1}/{total_epochs}", unit="batch")
             model.train()
+            if reestimate:  # the batches that come next, as the uninterrupted run had just seen batches like them
+                ahead = [torch.as_tensor(batches[(pos + j) % len(batches)])
+                         for j in range(min(MOMENT_BATCHES, len(batches)))]
+                print(f"{folder}: resumed from a packed checkpoint: re-estimating Adam's moments on "
+                      f"{len(ahead)} batches with the weights held still", file=sys.stderr, flush=True)
+                reestimate_moments(opt, [lambda idx=idx, scst=scst: batch_loss(idx, scst)[0] for idx in ahead])
+                reestimate = False
             for b in range(pos, len(batches)):
                 idx = torch.as_tensor(batches[b])
-                f, g = tr["features"][idx].float().to(dev), tr["geometry"][idx].float().to(dev)
-                p = tr["padding"][idx].to(dev)
-                memory = model.encode(f, g, p)
                 if not scst:
                     step += 1
                     for group in opt.param_groups:
                         group["lr"] = xe_lr(a.lr_schedule, step, cfg.d_model, warmup)
-                    refs = [r for i in idx.tolist() for r in train_refs[i][:5]]
-                    per = [min(5, len(train_refs[i])) for i in idx.tolist()]
-                    rows = torch.arange(len(per)).repeat_interleave(torch.tensor(per)).to(dev)  # each view's references
-                    loss = xe_loss(model, memory, p, _tokens(vocab, refs, cfg.max_len).to(dev), rows)
-                    shown = {"loss": float(loss.detach())}
-                else:
-                    model.eval()
-                    beams, _ = beam_search(model, memory.detach(), p, beam=5)
-                    model.train()
-                    texts = [[vocab.decode(t.tolist()) for t in view] for view in beams]
-                    rewards = torch.tensor([[scorer.score(c, train_refs[i]) for c in view]
-                                            for i, view in zip(idx.tolist(), texts)], device=dev)
-                    loss = scst_loss(model, memory, p, beams, rewards)
-                    shown = {"reward": float(rewards.mean())}
+                loss, shown = batch_loss(idx, scst)
                 opt.zero_grad()
                 loss.backward()
                 opt.step()
@@ -516,7 +586,7 @@ def export_captioner(a: CaptionArgs, out: Path) -> Path:
                              "warmup_steps": meta["warmup_steps"], "lr_schedule": run_args["lr_schedule"],
                              "peak_lr": meta.get("peak_lr") or xe_lr(run_args["lr_schedule"], meta["warmup_steps"],
                                                                      meta["config"]["d_model"], meta["warmup_steps"]),
-                             "wall_s": round(meta["wall_s"], 1),
+                             "wall_s": round(meta["wall_s"], 1), "carried": meta.get("carried", []),
                              "val": meta.get("val", []), "backbone_wall_s": round(backbone_meta["wall_s"], 1),
                              "backbone_epochs": backbone_meta.get("epochs"),
                              "commands": ["ex2-captions build", "ex2-captions backbone", "ex2-captions regions",
@@ -529,5 +599,6 @@ def export_captioner(a: CaptionArgs, out: Path) -> Path:
 CAPTIONER_FORMAT = "ex2-captioner"
 CAPTIONER_VERSION = 1
 
-__all__ = ["CAPTIONER_FORMAT", "CAPTIONER_VERSION", "CaptionArgs", "TrainingError", "compute_regions", "evaluate",
-           "export_captioner", "load_backbone", "train_backbone", "train_captioner"]
+__all__ = ["CAPTIONER_FORMAT", "CAPTIONER_VERSION", "MOMENT_BATCHES", "CaptionArgs", "TrainingError", "compute_regions",
+           "evaluate", "export_captioner", "load_backbone", "pack_checkpoint", "reestimate_moments", "train_backbone",
+           "train_captioner"]

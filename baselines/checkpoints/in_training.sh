@@ -7,8 +7,9 @@
 # are left out, and so is a finished backbone's training checkpoint (its backbone.pt is what
 # the later phases read), and so is a captioner whose export is shipped (captioner-L<N>: the
 # shipped baselines/checkpoints/captioner-L<N>.pt is its result), and so is a file over
-# MAX_BYTES (a captioner's state in the middle of a phase, with Adam's moments: it travels only
-# at the end of its cross-entropy epochs, as weights alone). A finished policy training
+# MAX_BYTES. A captioner's checkpoint over PACK_BYTES (in the middle of a phase it holds Adam's
+# moments, 540 MB for 6 layers) travels packed instead, and its training resumes from that
+# (baselines/captioners/training.py: pack_checkpoint). A finished policy training
 # leaves RUNS when its export is shipped. A run folder already in runs/ is never overwritten
 # by `restore`.
 #   baselines/checkpoints/in_training.sh save [RUN...]|restore|list    (save: all of RUNS, or the named)
@@ -17,6 +18,9 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 KEEP=baselines/checkpoints/in-training
 MAX_BYTES=${MAX_BYTES:-200000000}  # a submission carries at most 256 MiB of diffs, binaries base85-encoded (x1.25)
+# a file replaced in a later submission counts twice (old and new: x2.5), so a captioner's state
+# over PACK_BYTES travels packed (ex2-captions pack: float16 weights, no Adam moments; 90 MB for 6 layers)
+PACK_BYTES=${PACK_BYTES:-100000000}
 # the trainings in progress (IN_TRAINING_RUNS="a b" overrides); finished and shipped: v3-ex2-rgbd,
 # v3-curiosity-rgbd, v3-curiosity-rgb, v3-curiosity-depth (ex2.pt, curiosity-<modality>.pt)
 read -ra RUNS <<< "${IN_TRAINING_RUNS:-captions}"
@@ -24,17 +28,27 @@ copy() {  # copy FROM TO: the folder's files, less what is recomputed or half-wr
   mkdir -p "$2"
   (cd "$1" && find . -type f ! -name regions.pt ! -path '*.tmp*' ! -path '*/checkpoint.old/*' ! -path './tb/*' -print0) |
     while IFS= read -r -d '' f; do
-      size=$(stat -c %s "$1/$f")
-      if [ "$size" -gt "$MAX_BYTES" ]; then  # it would not fit in one submission
-        echo "in_training.sh: left out $1/${f#./} ($size bytes, over MAX_BYTES=$MAX_BYTES):" \
-          "a captioner travels only at the end of its cross-entropy epochs (weights alone); finish the phase here" >&2
-        continue
-      fi
       case "$f" in
         ./backbone/checkpoint.pt) [ -f "$1/backbone/backbone.pt" ] && continue ;;
         ./captioner-L*/*) layers=${f#./captioner-L}; [ -f "baselines/checkpoints/captioner-L${layers%%/*}.pt" ] && continue ;;
       esac
-      mkdir -p "$2/$(dirname "$f")"; cp -p "$1/$f" "$2/$f"
+      mkdir -p "$2/$(dirname "$f")"
+      size=$(stat -c %s "$1/$f")
+      if [[ "$f" == ./captioner-L*/checkpoint.pt && "$size" -gt "$PACK_BYTES" ]]; then
+        # float16 weights without Adam's moments; the training re-estimates them when it resumes
+        if ! ex2-captions pack "$1/$f" -o "$2/$f" >&2; then
+          echo "in_training.sh: left out $1/${f#./}: it could not be packed (above)" >&2
+        elif [ "$(stat -c %s "$2/$f")" -gt "$MAX_BYTES" ]; then
+          rm -f "$2/$f"; echo "in_training.sh: left out $1/${f#./}: over MAX_BYTES=$MAX_BYTES even packed" >&2
+        fi
+        continue
+      fi
+      if [ "$size" -gt "$MAX_BYTES" ]; then  # it would not fit in one submission
+        echo "in_training.sh: left out $1/${f#./} ($size bytes, over MAX_BYTES=$MAX_BYTES):" \
+          "it cannot travel; finish its training on this machine" >&2
+        continue
+      fi
+      cp -p "$1/$f" "$2/$f"
     done
 }
 case "${1:-}" in
