@@ -15,7 +15,9 @@ last action only; ``--recipe v1`` is the first shipped one.
 A run folder holds ``checkpoint/`` (weights only, read back with ``torch.load(weights_only=True)``:
 the PPO policy and its optimiser, the curiosity models with φ's statistics and η, the reward
 normaliser and the step counters: what resuming needs), ``progress.csv``, ``curve.png`` and
-``run.json``. Running the same command again resumes from the last checkpoint. ``--export``
+``run.json``. Running the same command again resumes from the last checkpoint; Ctrl-C or
+SIGTERM writes one after the rollout and PPO update in progress and exits with code 130 or
+143 (a second signal stops at once, without saving). ``--export``
 writes the policy alone (the shipped checkpoint) and its metadata.
 """
 
@@ -36,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from baselines.policy import CHECKPOINT_FORMAT, CHECKPOINT_VERSION
+from baselines.stopping import TrainingStopped, stop_requests
 
 
 @dataclass
@@ -173,12 +176,21 @@ def make_env_fn(args: Args, rank: int):  # type: ignore[no-untyped-def]
     return _make
 
 
-def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int):  # type: ignore[no-untyped-def]
+def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int,  # type: ignore[no-untyped-def]
+             stop: list[int]):
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm import tqdm
 
     class _Monitor(BaseCallback):
-        """Progress bar (steps/s, surprisal), CSV log, periodic checkpoints, curve PNG."""
+        """Progress bar (steps/s, surprisal), CSV log, periodic checkpoints, curve PNG. A
+        checkpoint is written at the start of a rollout, so that it holds the update of every
+        step it counts; a stop request (``stop`` not empty) ends training there too, once the
+        rollout in progress and its PPO update are done."""
+
+        def _on_rollout_start(self) -> None:
+            if self.num_timesteps - self.last_ckpt >= args.checkpoint_every:  # after the last rollout's update
+                self.save()
+            self.stopping = bool(stop)
 
         def _on_training_start(self) -> None:
             self.bar = tqdm(total=total, initial=start_step, unit="step", dynamic_ncols=True,
@@ -199,6 +211,9 @@ def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int):  # 
             self.wall_before = _read_json(run / "run.json").get("wall_s", 0.0)
 
         def _on_step(self) -> bool:
+            if self.stopping:  # the step just taken is not trained on: the checkpoint does not count it
+                self.model.num_timesteps -= self.training_env.num_envs
+                return False
             infos = self.locals["infos"]
             self.surprisal.extend(i["surprisal"] for i in infos)
             self.rewards.extend(float(r) for r in self.locals["rewards"])
@@ -221,8 +236,6 @@ def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int):  # 
             self.csv.flush()
             self.bar.set_postfix(steps_s=f"{sps:.0f}", surprisal=f"{s_mean:.3f}")
             self.surprisal, self.rewards, self.areas = [], [], []
-            if self.num_timesteps - self.last_ckpt >= args.checkpoint_every:
-                self.save()
 
         def save(self) -> None:
             elapsed = time.perf_counter() - self.t0
@@ -399,8 +412,12 @@ def train(args: Args) -> Path:
         print(f"warm-up: {json.dumps(stats)}", file=sys.stderr)
     remaining = 0 if args.export_only else args.steps - model.num_timesteps
     if remaining > 0:
-        monitor = _monitor(args, run, curiosity, model.num_timesteps, args.steps)
-        model.learn(remaining, callback=monitor, reset_num_timesteps=False)
+        with stop_requests("the rollout and PPO update in progress") as stop:
+            model.learn(remaining, callback=_monitor(args, run, curiosity, model.num_timesteps, args.steps, stop),
+                        reset_num_timesteps=False)
+        if stop and model.num_timesteps < args.steps:
+            venv.close()
+            raise TrainingStopped(ckpt, stop[0])
     venv.close()
     if args.export:
         export_policy(model, args, run, Path(args.export), curiosity)
@@ -410,7 +427,11 @@ def train(args: Args) -> Path:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     os.environ.setdefault("OMP_NUM_THREADS", str(os.cpu_count() or 1))
-    run = train(args)
+    try:
+        run = train(args)
+    except TrainingStopped as exc:  # the shell's code for a process ended by that signal
+        print(f"ex2-train: {exc}", file=sys.stderr)
+        raise SystemExit(128 + exc.signum) from None
     print(f"run folder: {run}")
     return 0
 

@@ -220,6 +220,43 @@ def test_train_smoke_then_resume(tmp_path):
     assert agent.act(obs, {"collision": True}) in (0, 1, 2)
 
 
+def test_train_stopped_by_sigterm_saves_after_its_rollout_and_resumes(tmp_path, monkeypatch, capsys):
+    """A session's end (SIGTERM) or Ctrl-C mid-rollout: the rollout and its PPO update finish,
+    the checkpoint counts the steps trained on, the exit code is the signal's, and the same
+    command goes on from there."""
+    import os
+    import signal
+
+    import torch
+
+    from baselines.train import main
+    from ex2_gym.curiosity import CuriosityVecEnv
+
+    out = tmp_path / "run"
+    common = ["--agent", "ex2", "--n-envs", "2", "--n-steps", "64", "--warmup-steps", "0",
+              "--checkpoint-every", "100000", "--out", str(out), "--steps", "384"]
+    real, calls = CuriosityVecEnv.step_wait, []
+
+    def terminated_in_the_first_rollout(self):  # type: ignore[no-untyped-def]
+        calls.append(1)
+        if len(calls) == 10:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return real(self)
+
+    before = signal.getsignal(signal.SIGTERM)
+    monkeypatch.setattr(CuriosityVecEnv, "step_wait", terminated_in_the_first_rollout)
+    with pytest.raises(SystemExit) as stopped:
+        main(common)
+    assert stopped.value.code == 128 + signal.SIGTERM
+    assert "rerun the same command to resume" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGTERM) == before
+    ppo = torch.load(out / "checkpoint" / "ppo.pt", weights_only=True)
+    assert ppo["num_timesteps"] == 128 and ppo["n_updates"] > 0  # one rollout of 64 x 2, trained on
+    monkeypatch.setattr(CuriosityVecEnv, "step_wait", real)
+    assert main(common) == 0
+    assert torch.load(out / "checkpoint" / "ppo.pt", weights_only=True)["num_timesteps"] == 384
+
+
 def test_train_refuses_unknown_curiosity_options(capsys):
     from baselines.train import parse_args
 

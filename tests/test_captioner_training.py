@@ -106,17 +106,13 @@ def test_between_the_phases_the_state_is_the_weights_alone_and_resumes(trained, 
     assert len(json.loads((fresh / "captioner-L1" / "run.json").read_text())["val"]) == 2
 
 
-def test_sigterm_saves_the_batch_in_progress_and_the_same_command_resumes(trained, tmp_path, monkeypatch, capsys):
-    """A session's end (SIGTERM) or Ctrl-C mid-epoch loses nothing: the loop finishes its batch,
-    writes the checkpoint there, exits with the signal's shell code and names how to resume."""
+def _stopped_in_the_second_batch(monkeypatch, args, small) -> int:
+    """Train with a SIGTERM arriving in the second cross-entropy batch; the exit code."""
     import os
     import signal
 
-    import torch
-
     from baselines.captioners import training
 
-    fresh, args, small = _fresh_root(trained, tmp_path)
     real, calls = training.xe_loss, []
 
     def terminated_in_the_second_batch(*a, **k):
@@ -125,16 +121,29 @@ def test_sigterm_saves_the_batch_in_progress_and_the_same_command_resumes(traine
             os.kill(os.getpid(), signal.SIGTERM)
         return real(*a, **k)
 
-    before = signal.getsignal(signal.SIGTERM)
     monkeypatch.setattr(training, "xe_loss", terminated_in_the_second_batch)
-    with pytest.raises(SystemExit) as stopped:
-        captions(["train", *args, *small])
-    assert stopped.value.code == 128 + signal.SIGTERM
+    try:
+        with pytest.raises(SystemExit) as stopped:
+            captions(["train", *args, *small])
+    finally:
+        monkeypatch.setattr(training, "xe_loss", real)
+    return stopped.value.code
+
+
+def test_sigterm_saves_the_batch_in_progress_and_the_same_command_resumes(trained, tmp_path, monkeypatch, capsys):
+    """A session's end (SIGTERM) or Ctrl-C mid-epoch loses nothing: the loop finishes its batch,
+    writes the checkpoint there, exits with the signal's shell code and names how to resume."""
+    import signal
+
+    import torch
+
+    fresh, args, small = _fresh_root(trained, tmp_path)
+    before = signal.getsignal(signal.SIGTERM)
+    assert _stopped_in_the_second_batch(monkeypatch, args, small) == 128 + signal.SIGTERM
     assert "rerun the same command to resume" in capsys.readouterr().err
     assert signal.getsignal(signal.SIGTERM) == before  # the handler lives only as long as the loop
     state = torch.load(fresh / "captioner-L1" / "checkpoint.pt", weights_only=True)
     assert (state["epoch"], state["pos"], state["step"]) == (0, 2, 2) and state["optimizer"] is not None
-    monkeypatch.setattr(training, "xe_loss", real)
     assert captions(["train", *args, *small]) == 0
     state = torch.load(fresh / "captioner-L1" / "checkpoint.pt", weights_only=True)
     assert state["epoch"] == 2 and state["step"] == 3  # the XE epoch's 3 batches, none twice
@@ -144,26 +153,12 @@ def test_a_packed_checkpoint_resumes_with_adams_moments_re_estimated(trained, tm
     """``ex2-captions pack`` (what carries a run mid-phase to another machine): the same command
     resumes from it, re-estimates Adam's moments without moving the weights, trains no batch
     twice, and the carry is written into run.json and the export's manifest."""
-    import os
-    import signal
-
     import torch
 
     from baselines.captioners import training
 
     fresh, args, small = _fresh_root(trained, tmp_path)
-    real, calls = training.xe_loss, []
-
-    def terminated_in_the_second_batch(*a, **k):
-        calls.append(1)
-        if len(calls) == 2:
-            os.kill(os.getpid(), signal.SIGTERM)
-        return real(*a, **k)
-
-    monkeypatch.setattr(training, "xe_loss", terminated_in_the_second_batch)
-    with pytest.raises(SystemExit):
-        captions(["train", *args, *small])
-    monkeypatch.setattr(training, "xe_loss", real)
+    _stopped_in_the_second_batch(monkeypatch, args, small)
     checkpoint = fresh / "captioner-L1" / "checkpoint.pt"
     before = checkpoint.stat().st_size
     assert captions(["pack", str(checkpoint), "-o", str(checkpoint)]) == 0

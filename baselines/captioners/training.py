@@ -29,17 +29,14 @@ re-estimates Adam's moments on the next batches with the weights held still
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import hashlib
 import json
 import math
 import os
-import signal
 import sys
-import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -63,6 +60,7 @@ from baselines.captioners.transformer_model import (
     xe_loss,
     xe_lr,
 )
+from baselines.stopping import TrainingStopped, stop_requests
 from ex2_gym.metrics.ngrams import CiderD, bleu
 
 ROOMS: tuple[str, ...] = tuple(ROOM_WORDS)
@@ -71,15 +69,6 @@ COCO_WARMUP_EPOCHS = PAPER_WARMUP / (113_287 * 5 / 50)  # Vaswani's warm-up on C
 
 class TrainingError(ValueError):
     """A run that cannot start or resume: names the folder, the argument and the fix."""
-
-
-class TrainingStopped(Exception):  # noqa: N818 (not an error: the run stopped as asked)
-    """A run stopped by SIGINT or SIGTERM after writing its checkpoint; the same command resumes it."""
-
-    def __init__(self, folder: Path, signum: int) -> None:
-        super().__init__(f"{signal.Signals(signum).name}: stopped after saving {folder / 'checkpoint.pt'}; "
-                         "rerun the same command to resume")
-        self.signum = signum
 
 
 @dataclass
@@ -139,32 +128,6 @@ def _save(folder: Path, state: dict[str, Any], meta: dict[str, Any]) -> None:
     torch.save(state, tmp)
     os.replace(tmp, folder / "checkpoint.pt")
     (folder / "run.json").write_text(json.dumps(meta, indent=1) + "\n")
-
-
-@contextlib.contextmanager
-def _stop_requests() -> Iterator[list[int]]:
-    """Within the block, SIGINT and SIGTERM append their number to the yielded list instead of
-    killing the process, so that the loop saves its checkpoint after the batch in progress; a
-    second signal raises :class:`KeyboardInterrupt` at once. Outside the main thread (where
-    handlers cannot be installed) the list stays empty and signals act as usual."""
-    received: list[int] = []
-    if threading.current_thread() is not threading.main_thread():
-        yield received
-        return
-
-    def handler(signum: int, frame: object) -> None:
-        if received:
-            raise KeyboardInterrupt
-        received.append(signum)
-        print(f"\n{signal.Signals(signum).name}: saving a checkpoint after this batch "
-              "(signal again to stop without saving)", file=sys.stderr, flush=True)
-
-    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield received
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
 
 
 MOMENT_BATCHES = 50
@@ -302,7 +265,7 @@ def train_backbone(a: CaptionArgs) -> Path:
     val = render_split(doc, "val", a.limit_views)
     n, bs = len(train["rgb"]), 32
     t0, last = time.perf_counter(), time.perf_counter()
-    with _stop_requests() as stop:
+    with stop_requests() as stop:
         while epoch < a.backbone_epochs:
             order = np.random.default_rng(a.seed + epoch).permutation(n)
             model.train()
@@ -329,7 +292,7 @@ def train_backbone(a: CaptionArgs) -> Path:
                                    "pos": pos}, meta)
                     if stop:
                         bar.close()
-                        raise TrainingStopped(folder, stop[0])
+                        raise TrainingStopped(folder / "checkpoint.pt", stop[0])
             bar.close()
             epoch, pos = epoch + 1, 0
             acc, room_acc = _backbone_accuracy(model, val)
@@ -500,7 +463,7 @@ def train_captioner(a: CaptionArgs) -> Path:
         return scst_loss(model, memory, p, beams, rewards), {"reward": float(rewards.mean())}
 
     last = time.perf_counter()
-    with _stop_requests() as stop:
+    with stop_requests() as stop:
         while epoch < total_epochs:
             scst = epoch >= a.xe_epochs
             if scst and not any(g.get("scst") for g in opt.param_groups):
@@ -537,7 +500,7 @@ def train_captioner(a: CaptionArgs) -> Path:
                                    "pos": b + 1, "step": step}, meta)
                     if stop:
                         bar.close()
-                        raise TrainingStopped(folder, stop[0])
+                        raise TrainingStopped(folder / "checkpoint.pt", stop[0])
             bar.close()
             epoch, pos = epoch + 1, 0
             scores = evaluate(model, vocab, va, val_refs)
@@ -599,6 +562,6 @@ def export_captioner(a: CaptionArgs, out: Path) -> Path:
 CAPTIONER_FORMAT = "ex2-captioner"
 CAPTIONER_VERSION = 1
 
-__all__ = ["CAPTIONER_FORMAT", "CAPTIONER_VERSION", "MOMENT_BATCHES", "CaptionArgs", "TrainingError", "compute_regions",
-           "evaluate", "export_captioner", "load_backbone", "pack_checkpoint", "reestimate_moments", "train_backbone",
-           "train_captioner"]
+__all__ = ["CAPTIONER_FORMAT", "CAPTIONER_VERSION", "MOMENT_BATCHES", "CaptionArgs", "TrainingError", "TrainingStopped",
+           "compute_regions", "evaluate", "export_captioner", "load_backbone", "pack_checkpoint", "reestimate_moments",
+           "train_backbone", "train_captioner"]
