@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -69,8 +70,6 @@ def test_phases_log_validation_scores_and_resume(trained, capsys):
 
 def _fresh_root(trained, tmp_path):
     """A root holding only the trained fixture's regions, and the common arguments pointing at it."""
-    import shutil
-
     root, common, small, _ = trained
     fresh = tmp_path / "cap"
     fresh.mkdir()
@@ -183,8 +182,6 @@ def test_a_packed_checkpoint_resumes_with_adams_moments_re_estimated(trained, tm
     carried = json.loads((fresh / "captioner-L1" / "run.json").read_text())["carried"]
     assert carried == [{"epoch": packed["epoch"], "pos": 2, "step": 2, "weights": "float16",
                         "moments_reestimated_on_batches": 3}]  # at most an epoch's batches
-    import shutil
-
     shutil.copytree(trained[0] / "backbone", fresh / "backbone")  # what the export bundles
     out = tmp_path / "captioner-L1.pt"
     assert captions(["export", *args, *small, "-o", str(out)]) == 0
@@ -258,8 +255,6 @@ def test_the_export_loads_as_a_captioner_and_refuses_tampering(trained, tmp_path
 
 
 def test_without_options_the_2_layer_captioner_loads_whatever_else_is_there(trained, tmp_path, monkeypatch):
-    import shutil
-
     import baselines.policy
     from baselines.captioners.transformer import DEFAULT_LAYERS, make_captioner
     from ex2_gym.captioning import CaptionerError

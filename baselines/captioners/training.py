@@ -413,6 +413,7 @@ def train_captioner(a: CaptionArgs) -> Path:
     cfg = CaptionerConfig(len(vocab), region_dim=int(data["train"]["features"].shape[-1]), layers=a.layers)
     steps_per_epoch = math.ceil(len(train_refs) / a.views_per_batch)
     warmup = max(1, round(COCO_WARMUP_EPOCHS * steps_per_epoch))
+    moment_batches = min(MOMENT_BATCHES, steps_per_epoch)  # batches a packed resume re-estimates Adam on
     folder = root / f"captioner-L{a.layers}"
     meta = _prepare(folder, {"dataset": doc["checksum"], "regions_backbone": data["backbone"], "layers": a.layers,
                              "seed": a.seed, "xe_epochs": a.xe_epochs, "scst_epochs": a.scst_epochs,
@@ -436,7 +437,7 @@ def train_captioner(a: CaptionArgs) -> Path:
             reestimate = (epoch, pos) != (a.xe_epochs, 0)
             meta.setdefault("carried", []).append(
                 {"epoch": epoch, "pos": pos, "step": step, "weights": "float16",
-                 "moments_reestimated_on_batches": min(MOMENT_BATCHES, steps_per_epoch) if reestimate else 0})
+                 "moments_reestimated_on_batches": moment_batches if reestimate else 0})
     scorer = CiderD(train_refs)  # SCST reward: frozen document frequencies
     tr = {k: v[: a.limit_views or None] for k, v in data["train"].items()}
     va = {k: v[: a.limit_views or None] for k, v in data["val"].items()}
@@ -476,7 +477,7 @@ def train_captioner(a: CaptionArgs) -> Path:
             model.train()
             if reestimate:  # the batches that come next, as the uninterrupted run had just seen batches like them
                 ahead = [torch.as_tensor(batches[(pos + j) % len(batches)])
-                         for j in range(min(MOMENT_BATCHES, len(batches)))]
+                         for j in range(moment_batches)]
                 print(f"{folder}: resumed from a packed checkpoint: re-estimating Adam's moments on "
                       f"{len(ahead)} batches with the weights held still", file=sys.stderr, flush=True)
                 reestimate_moments(opt, [lambda idx=idx, scst=scst: batch_loss(idx, scst)[0] for idx in ahead])
