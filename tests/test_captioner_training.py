@@ -269,7 +269,9 @@ def test_without_options_the_2_layer_captioner_loads_whatever_else_is_there(trai
     with pytest.raises(CaptionerError, match=r"layers=N for one of those present \(1\)"):
         make_captioner()
     assert make_captioner(layers=1).manifest["layers"] == 1
-    with pytest.raises(CaptionerError, match="not found"):
+    with pytest.raises(CaptionerError, match=r"captioner-L3\.pt: the captioner's weights not found; train and export "
+                                             r"one with ex2-captions train --layers 3 && ex2-captions export "
+                                             r"--layers 3 .* one of those shipped \(1\)"):
         make_captioner(layers=3)  # not exported here
     # a manifest without its weights names what makes them: the script for a layer count's own file,
     # else (an ablation, another name) the manifest's commands
