@@ -58,9 +58,10 @@ class TransformerCaptioner:
         if not path.is_file() or not manifest_path.is_file():
             missing = "weights" if not path.is_file() else f"manifest {manifest_path.name}"
             n = path.stem[len("captioner-L"):] if path.stem[len("captioner-L"):].isdigit() else "N"
+            shipped = ", ".join(map(str, shipped_layers())) or "none"
             raise CaptionerError(f"{path}: the captioner's {missing} not found; train and export one with "
                                  f"ex2-captions train --layers {n} && ex2-captions export --layers {n} -o {path}, "
-                                 f"or pass layers=N for one of those shipped ({_shipped_text()})")
+                                 f"or pass layers=N for one of those shipped ({shipped})")
         manifest = json.loads(manifest_path.read_text())
         if manifest.get("format") != CAPTIONER_FORMAT or manifest.get("version") != CAPTIONER_VERSION:
             raise CaptionerError(f"{manifest_path}: not an {CAPTIONER_FORMAT} version {CAPTIONER_VERSION} manifest")
@@ -111,10 +112,6 @@ class TransformerCaptioner:
             memory = self.model.encode(feats, geom, pad)
             tokens, _ = beam_search(self.model, memory, pad, beam=self.beam)
         return [self.vocab.decode(t[0].tolist()) for t in tokens]
-
-
-def _shipped_text() -> str:
-    return ", ".join(map(str, shipped_layers())) or "none"
 
 
 def shipped_layers() -> list[int]:
