@@ -111,6 +111,9 @@ class _Payload:
         return (os.system, (f"touch {_Payload.marker}",))
 
 
+# The payload is pickled with the highest protocol on purpose (an attacker picks it), and
+# torch's weights-only loader warns that it is not its default before it refuses the payload.
+@pytest.mark.filterwarnings("ignore:Detected pickle protocol:UserWarning")
 def test_a_pickle_payload_in_a_checkpoint_does_not_run(tmp_path):
     import hashlib
     import pickle
