@@ -337,7 +337,11 @@ def test_an_agent_in_the_current_folder_or_given_as_a_file_loads(tmp_path):
         "from helper import PERIOD\n\n\nclass Agent:\n    def reset(self, seed):\n        self.t = 0\n\n"
         "    def act(self, observation, info):\n        self.t += 1\n        return 0 if self.t % PERIOD else 1\n\n\n"
         "def make_agent():\n    return Agent()\n")
-    common = ["--split", "mini", "--episodes", "2", "--workers", "2"]
+    from ex2_gym.bench.episodes import draw_episode_set
+
+    short = tmp_path / "short.json"  # two 40-step episodes: what is tested is how the agent is found
+    short.write_text(json.dumps(draw_episode_set("short", "test", per_house=1, houses=2, seed=5, steps=40)))
+    common = ["--split", str(short), "--workers", "2"]
     here = _console_bench("--agent", "my_agent", *common, "--out", str(tmp_path / "a"), cwd=folder)
     assert here.returncode == 0, here.stderr
     by_file = _console_bench("--agent", str(folder / "my_agent.py"), *common, "--out", str(tmp_path / "b"),
