@@ -12,6 +12,10 @@ They stay on the leaderboard beside the learned agents. Run one with
 - :func:`bump`: forward until the bump sensor (``info["collision"]``) fires, then a turn of a
   random 15–180° to a random side, then forward again: the classic coverage baseline
   (a "random bounce" robot vacuum).
+- :func:`circle`: the exploit of pose-novelty measures. Small circles (forward, left, forward,
+  ...) within :data:`CIRCLE_RADIUS` of the start, choosing at every step, from its odometry, an
+  action whose next pose (0.25 m cell, 15° heading bin) it has not been in: every step is a new
+  pose, and after the first circles every view is one it has already had.
 
 All see only the agent-visible info (``ex2_gym.agents.AGENT_INFO_KEYS``) and draw randomness
 only from the generator seeded in ``reset``.
@@ -102,6 +106,50 @@ class BumpAgent:
         return FORWARD
 
 
+#: How far from its start the circle control goes (m).
+CIRCLE_RADIUS = 2.0
+STEP_M = 0.25  # forward step (m), the env's default
+POSE_CELL = 0.25  # the pose bins: 0.25 m floor cells, 15° headings
+
+
+class CircleAgent:
+    """Circles near the start, stepping into an unvisited (cell, heading) pose whenever one is in
+    reach: after a forward step it prefers a left turn, after a turn a forward step, then the
+    other actions; a forward step is taken only if its predicted cell stays within
+    :data:`CIRCLE_RADIUS` of the start and the last forward step did not collide."""
+
+    def reset(self, seed: int) -> None:
+        self._rng = np.random.default_rng(seed)
+        self._visited: set[tuple[int, int, int]] = set()
+        self._start: tuple[float, float] | None = None
+        self._previous = LEFT
+
+    @staticmethod
+    def _key(x: float, y: float, heading: int) -> tuple[int, int, int]:
+        return int(np.floor(x / POSE_CELL)), int(np.floor(y / POSE_CELL)), heading % TURNS_PER_CIRCLE
+
+    def act(self, observation: dict[str, np.ndarray], info: dict[str, Any]) -> int:
+        x, y, yaw = (float(v) for v in info["pose"])
+        if self._start is None:
+            self._start, self._yaw0 = (x, y), yaw
+        heading = int(round((yaw - self._yaw0) / (2 * np.pi / TURNS_PER_CIRCLE)))
+        self._visited.add(self._key(x, y, heading))
+        blocked = self._previous == FORWARD and bool(info.get("collision", False))
+        nx, ny = x + STEP_M * np.cos(yaw), y + STEP_M * np.sin(yaw)
+        near = np.hypot(nx - self._start[0], ny - self._start[1]) <= CIRCLE_RADIUS
+        nxt = {FORWARD: self._key(nx, ny, heading), LEFT: self._key(x, y, heading + 1),
+               RIGHT: self._key(x, y, heading - 1)}
+        order = [LEFT, FORWARD, RIGHT] if self._previous == FORWARD else [FORWARD, LEFT, RIGHT]
+        allowed = [a for a in order if a != FORWARD or (near and not blocked)]
+        fresh = [a for a in allowed if nxt[a] not in self._visited]
+        if fresh:
+            action = fresh[0]
+        else:  # every pose in reach visited: a random allowed action moves on
+            action = allowed[int(self._rng.integers(len(allowed)))]
+        self._previous = action
+        return action
+
+
 def spin() -> SpinAgent:
     """The spin control (module docstring)."""
     return SpinAgent()
@@ -123,3 +171,8 @@ def edge_jitter(device: str = "cpu") -> EdgeJitterAgent:
 def bump() -> BumpAgent:
     """The forward-until-bump control (module docstring)."""
     return BumpAgent()
+
+
+def circle() -> CircleAgent:
+    """The circling control, an exploit of pose-novelty measures (module docstring)."""
+    return CircleAgent()

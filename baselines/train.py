@@ -44,7 +44,8 @@ from baselines.stopping import TrainingStopped, stop_requests
 @dataclass
 class Args:
     agent: str = "ex2"
-    """``ex2`` (curiosity + repeated-action penalty) or ``curiosity`` (no penalty)"""
+    """``ex2`` (curiosity + repeated-action penalty), ``curiosity`` (no penalty) or ``coverage``
+    (the env's ``reward="coverage"``, m² newly seen per step: the stack's sanity check, no curiosity)"""
     modality: str = "rgbd"
     """observation modality: ``rgbd``, ``rgb`` or ``depth`` (``ex2`` is always ``rgbd``)"""
     steps: int = 200_000
@@ -98,12 +99,14 @@ def parse_args(argv: list[str] | None = None) -> Args:
             parser.add_argument(flag, type=type(default), default=default)
     ns = parser.parse_args(argv)
     args = Args(**vars(ns))
-    if args.agent not in ("ex2", "curiosity"):
-        parser.error(f"--agent {args.agent!r}: expected ex2 or curiosity")
+    if args.agent not in AGENTS:
+        parser.error(f"--agent {args.agent!r}: expected one of {', '.join(AGENTS)}")
     if args.modality not in ("rgbd", "rgb", "depth"):
         parser.error(f"--modality {args.modality!r}: expected rgbd, rgb or depth")
-    if args.agent == "ex2" and args.modality != "rgbd":
-        parser.error("--agent ex2 uses --modality rgbd (the paper's full agent)")
+    if args.agent in ("ex2", "coverage") and args.modality != "rgbd":
+        parser.error(f"--agent {args.agent} uses --modality rgbd (eX²'s inputs)")
+    if args.agent == "coverage" and args.curiosity_options:
+        parser.error("--curiosity-options: --agent coverage trains on the coverage reward and has no curiosity module")
     for name in ("steps", "n_envs", "n_steps", "n_epochs", "batch_size", "checkpoint_every", "resolution"):
         if getattr(args, name) <= 0:
             parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: expected a positive integer")
@@ -122,6 +125,10 @@ def parse_args(argv: list[str] | None = None) -> Args:
         args.out = f"runs/{args.agent}-{args.modality}-s{args.seed}"
     return args
 
+
+#: The training signal of each ``--agent``: curiosity (Eq. 7), with the penalty of Eq. 9 for ``ex2``,
+#: or the env's extrinsic coverage reward for ``coverage`` (exploring_exploration's coverage agent).
+AGENTS = ("ex2", "curiosity", "coverage")
 
 #: What each recipe sets: CuriosityConfig fields, the policy's inputs, the warm-up.
 RECIPES: dict[str, dict[str, Any]] = {
@@ -165,7 +172,8 @@ def make_env_fn(args: Args, rank: int):  # type: ignore[no-untyped-def]
         import ex2_gym  # noqa: F401
         from ex2_gym.wrappers import POLICY_INPUTS, PolicyInputs, paper_preprocessing
 
-        env = gym.make("ExploreExplain-v0", scene="train", width=args.resolution, height=args.resolution)
+        env = gym.make("ExploreExplain-v0", scene="train", width=args.resolution, height=args.resolution,
+                       reward="coverage" if args.agent == "coverage" else None)
         env = paper_preprocessing(env, modality=args.modality)
         history = POLICY_INPUTS[RECIPES[args.recipe]["policy_inputs"]]
         if history:
@@ -215,7 +223,7 @@ def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int,  # t
                 self.model.num_timesteps -= self.training_env.num_envs
                 return False
             infos = self.locals["infos"]
-            self.surprisal.extend(i["surprisal"] for i in infos)
+            self.surprisal.extend(i.get("surprisal", np.nan) for i in infos)  # none for --agent coverage
             self.rewards.extend(float(r) for r in self.locals["rewards"])
             for done, info in zip(self.locals["dones"], infos):
                 if done:
@@ -226,8 +234,8 @@ def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int,  # t
         def _on_rollout_end(self) -> None:
             elapsed = time.perf_counter() - self.t0
             sps = (self.num_timesteps - self.steps0) / max(elapsed, 1e-9)
-            losses = self.training_env.last_losses or {}
-            s_mean = float(np.mean(self.surprisal)) if self.surprisal else float("nan")
+            losses = getattr(self.training_env, "last_losses", None) or {}
+            s_mean = float(np.mean(self.surprisal)) if self.surprisal and curiosity is not None else float("nan")
             self.writer.writerow([self.num_timesteps, round(self.wall_before + elapsed, 1), round(sps, 1),
                                   s_mean, float(np.mean(self.rewards)) if self.rewards else float("nan"),
                                   losses.get("forward_loss", float("nan")),
@@ -257,7 +265,8 @@ def _read_json(path: Path) -> dict[str, Any]:
 
 def save_checkpoint(run: Path, model, curiosity, venv, wall_s: float) -> None:  # type: ignore[no-untyped-def]
     """Write the checkpoint atomically (a fresh folder renamed over the old one), as tensors and
-    plain values only, so that resuming loads it with ``weights_only=True``."""
+    plain values only, so that resuming loads it with ``weights_only=True`` (``curiosity`` is
+    ``None`` for ``--agent coverage``, which has no ``curiosity.pt``)."""
     import shutil
 
     import torch
@@ -268,8 +277,9 @@ def save_checkpoint(run: Path, model, curiosity, venv, wall_s: float) -> None:  
     torch.save({"policy": model.policy.state_dict(), "optimizer": model.policy.optimizer.state_dict(),
                 "num_timesteps": int(model.num_timesteps), "n_updates": int(model._n_updates)},
                tmp / "ppo.pt")
-    torch.save({"curiosity": curiosity.state_dict(), "optimizer": curiosity.optimizer.state_dict(),
-                "normaliser": venv.normaliser.state_dict()}, tmp / "curiosity.pt")
+    if curiosity is not None:
+        torch.save({"curiosity": curiosity.state_dict(), "optimizer": curiosity.optimizer.state_dict(),
+                    "normaliser": venv.normaliser.state_dict()}, tmp / "curiosity.pt")
     old = run / "checkpoint"
     if old.exists():
         shutil.rmtree(run / "checkpoint.old", ignore_errors=True)
@@ -292,8 +302,12 @@ def plot_curve(run: Path) -> None:
         return
     steps = [int(r["steps"]) for r in rows]
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
-    axes[0].plot(steps, [float(r["surprisal_mean"]) for r in rows])
-    axes[0].set_title("mean surprisal per step (raw, Eq. 7)")
+    if all(r["surprisal_mean"] == "nan" for r in rows):  # --agent coverage
+        axes[0].plot(steps, [float(r["reward_mean"]) for r in rows])
+        axes[0].set_title("mean coverage reward per step (m² newly seen)")
+    else:
+        axes[0].plot(steps, [float(r["surprisal_mean"]) for r in rows])
+        axes[0].set_title("mean surprisal per step (raw, Eq. 7)")
     area = [(s, float(r["area_seen_mean"])) for s, r in zip(steps, rows) if r["area_seen_mean"] != "nan"]
     if area:
         axes[1].plot(*zip(*area), "o-")
@@ -325,7 +339,7 @@ def export_policy(model, args: Args, run: Path, path: Path, curiosity) -> None: 
     torch.save({k: v.cpu() for k, v in model.policy.state_dict().items()}, tmp)  # loads on any machine
     tmp.replace(path)
     meta = _read_json(run / "run.json")
-    config = asdict(curiosity.config) | {"eta": float(curiosity.eta)}
+    config = None if curiosity is None else asdict(curiosity.config) | {"eta": float(curiosity.eta)}
     inputs = RECIPES[args.recipe]["policy_inputs"]
     doc = {
         "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
@@ -333,8 +347,9 @@ def export_policy(model, args: Args, run: Path, path: Path, curiosity) -> None: 
         "policy": {"inputs": inputs, "kwargs": policy_kwargs(inputs)},
         "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
         "penalty": args.agent == "ex2", "curiosity": config, "warm_up": meta.get("warm_up"),
+        "reward": "coverage" if curiosity is None else "curiosity",
         # beyond the paper: a named variant, never reported as eX² (ex2_gym.curiosity.CuriosityConfig)
-        "variant": "novelty" if curiosity.config.novelty_bonus > 0 else None,
+        "variant": "novelty" if curiosity is not None and curiosity.config.novelty_bonus > 0 else None,
         "steps": meta.get("steps"), "seed": args.seed, "wall_s": meta.get("wall_s"),
         "command": meta.get("command"), "ppo": {k: getattr(args, k) for k in (
             "learning_rate", "n_steps", "n_epochs", "batch_size", "gamma", "ent_coef", "n_envs", "resolution")},
@@ -376,10 +391,13 @@ def train(args: Args) -> Path:
     base = SubprocVecEnv(fns) if args.subproc else DummyVecEnv(fns)
     base.seed(args.seed)
     device = resolve_device(args.device)
-    curiosity = Curiosity(curiosity_config(args), in_channels=len(MODALITIES[args.modality]) * PAPER_STACK)
-    curiosity.to(device)
-    venv = CuriosityVecEnv(base, curiosity, n_steps=args.n_steps, epochs=args.n_epochs, gamma=args.gamma,
-                           use_penalty=args.agent == "ex2", seed=args.seed)
+    curiosity: Curiosity | None = None
+    venv: Any = base  # --agent coverage: PPO takes the env's coverage reward as it is
+    if args.agent != "coverage":
+        curiosity = Curiosity(curiosity_config(args), in_channels=len(MODALITIES[args.modality]) * PAPER_STACK)
+        curiosity.to(device)
+        venv = CuriosityVecEnv(base, curiosity, n_steps=args.n_steps, epochs=args.n_epochs, gamma=args.gamma,
+                               use_penalty=args.agent == "ex2", seed=args.seed)
     ckpt = run / "checkpoint"
     tb = None
     try:
@@ -395,15 +413,16 @@ def train(args: Args) -> Path:
                 policy_kwargs=policy_kwargs(recipe["policy_inputs"]))
     if (ckpt / "ppo.pt").exists():
         ppo = torch.load(ckpt / "ppo.pt", map_location="cpu", weights_only=True)
-        state = torch.load(ckpt / "curiosity.pt", map_location="cpu", weights_only=True)
-        curiosity.load_state_dict(state["curiosity"])
-        curiosity.optimizer.load_state_dict(state["optimizer"])
-        venv.normaliser.load_state_dict(state["normaliser"])
+        if curiosity is not None:
+            state = torch.load(ckpt / "curiosity.pt", map_location="cpu", weights_only=True)
+            curiosity.load_state_dict(state["curiosity"])
+            curiosity.optimizer.load_state_dict(state["optimizer"])
+            venv.normaliser.load_state_dict(state["normaliser"])
         model.policy.load_state_dict(ppo["policy"])
         model.policy.optimizer.load_state_dict(ppo["optimizer"])
         model.num_timesteps, model._n_updates = ppo["num_timesteps"], ppo["n_updates"]
         print(f"resuming {run} at step {model.num_timesteps}", file=sys.stderr)
-    elif recipe["warm_up"] and args.warmup_steps > 0:
+    elif recipe["warm_up"] and args.warmup_steps > 0 and curiosity is not None:
         t0 = time.perf_counter()
         stats = venv.warm_up(args.warmup_steps)
         stats["wall_s"] = round(time.perf_counter() - t0, 1)

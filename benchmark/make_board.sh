@@ -21,13 +21,17 @@ row() {  # row NAME ex2-bench-arguments...
   ex2-bench score "bench-runs/$name-$SET.ex2sub" --workers "$WORKERS" --leaderboard
 }
 row random --agent baselines.random
-for control in spin alternate edge_jitter bump; do
+for control in spin alternate edge_jitter bump circle; do
   row "$control" --agent "baselines.controls:$control"
 done
+row frontier --agent baselines.frontier
 for m in rgb depth rgbd; do
   row "curiosity-$m" --agent baselines.curiosity --agent-option "modality=$m"
 done
+row coverage --agent baselines.coverage
 row ex2 --agent baselines.ex2
+# a named variant beyond the paper (an episodic novelty bonus), never reported as eX²
+row ex2-novelty --agent baselines.ex2 --agent-option checkpoint=baselines/checkpoints/ex2-novelty.pt
 for cap in oracle constant noun_list; do
   row "ex2+$cap" --agent baselines.ex2 --captioner "baselines.captioners.$cap"
 done

@@ -38,3 +38,24 @@ def test_bench_episodes_per_minute(benchmark, workers, batch):
     per_min = N_EPISODES / benchmark.stats.stats.median * 60
     benchmark.extra_info["episodes_per_minute"] = per_min
     benchmark.extra_info["test_split_minutes"] = 1008 / per_min
+
+
+N_AGENT_EPISODES = 6
+
+
+@pytest.mark.parametrize("agent", ["baselines.random", "baselines.frontier"])
+def test_bench_seconds_per_episode_by_agent(benchmark, agent):
+    """Issue 28: the frontier planner runs inside the bench at no more than twice random's wall
+    time per episode. One worker, 6 full episodes of ``test`` (one per house, round robin) per
+    round, workers' start-up included; compare ``seconds_per_episode`` of the two rows."""
+    doc, episodes = load_episode_set("test")
+    episodes = round_robin(episodes)[:N_AGENT_EPISODES]
+    spec = RunSpec(agent, {}, {"name": doc["name"], "checksum": doc["checksum"]}, doc["steps"])
+
+    def run() -> None:
+        out = Path(tempfile.mkdtemp(prefix=f"ex2-bench-agent-{next(_counter)}-"))
+        for _ in run_episodes(spec, episodes, out, 1, 1):
+            pass
+
+    benchmark.pedantic(run, rounds=3, warmup_rounds=1)
+    benchmark.extra_info["seconds_per_episode"] = benchmark.stats.stats.median / N_AGENT_EPISODES

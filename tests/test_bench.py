@@ -159,7 +159,7 @@ def test_records_do_not_depend_on_batch_size_or_workers(tmp_path):
 def test_bench_runs_resumes_and_is_independent_of_workers(tmp_path):
     one = _bench("--agent", "baselines.random", "--split", "mini", "--episodes", "2", "--out", str(tmp_path / "a"))
     assert one.returncode == 0, one.stderr
-    assert ("| agent | area seen (m²) ↑ | objects seen (%) ↑ | novel-view surprisal ↑ | "
+    assert ("| agent | area seen (m²) ↑ | objects seen (%) ↑ | exploration surprisal ↑ | "
             "surprisal (paper's measure) | episodes |") in one.stdout
     two = _bench("--agent", "baselines.random", "--split", "mini", "--episodes", "2", "--workers", "2",
                  "--out", str(tmp_path / "b"))
@@ -221,6 +221,35 @@ def test_train_smoke_then_resume(tmp_path):
     obs = {"rgb": np.zeros((84, 84, 3), np.uint8), "depth": np.zeros((84, 84, 1), np.float32)}
     assert agent.act(obs, {"collision": False}) in (0, 1, 2)
     assert agent.act(obs, {"collision": True}) in (0, 1, 2)
+
+
+def test_the_coverage_agent_trains_on_area_seen_resumes_and_loads(tmp_path, capsys):
+    """``--agent coverage``: eX²'s network and PPO settings on the env's coverage reward, no
+    curiosity module; it resumes, exports a checkpoint ``baselines.coverage`` loads, and refuses
+    curiosity options and other modalities."""
+    from baselines.coverage import make_agent
+    from baselines.train import main
+
+    out = tmp_path / "cov"
+    common = ["--agent", "coverage", "--n-envs", "2", "--n-steps", "64", "--checkpoint-every", "128",
+              "--out", str(out)]
+    assert main([*common, "--steps", "128"]) == 0
+    assert not (out / "checkpoint" / "curiosity.pt").exists() and "warm_up" not in json.loads(
+        (out / "run.json").read_text())
+    assert main([*common, "--steps", "256", "--export", str(tmp_path / "c.pt")]) == 0
+    rows = [r.split(",") for r in (out / "progress.csv").read_text().splitlines()[1:]]
+    assert len(rows) == 2 and all(r[3] == "nan" and float(r[4]) >= 0 for r in rows)  # reward: m² per step
+    meta = json.loads((tmp_path / "c.json").read_text())
+    assert meta["agent"] == "coverage" and meta["reward"] == "coverage" and meta["curiosity"] is None
+    assert meta["steps"] == 256 and meta["policy"]["inputs"] == "image+history" and not meta["penalty"]
+    agent = make_agent(checkpoint=tmp_path / "c.pt")
+    agent.reset(0)
+    obs = {"rgb": np.zeros((84, 84, 3), np.uint8), "depth": np.zeros((84, 84, 1), np.float32)}
+    assert agent.act(obs, {"collision": False}) in (0, 1, 2)
+    for bad in (["--modality", "rgb"], ["--curiosity-options", "penalty=0"]):
+        with pytest.raises(SystemExit):
+            main(["--agent", "coverage", *bad, "--out", str(tmp_path / "x")])
+        assert "--agent coverage" in capsys.readouterr().err
 
 
 def test_train_stopped_by_sigterm_saves_after_its_rollout_and_resumes(tmp_path, monkeypatch, capsys):

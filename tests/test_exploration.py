@@ -1,4 +1,4 @@
-"""Table I's yardstick: novel-view surprisal, what agents see, the control agents' order."""
+"""Table I's yardstick: exploration and novel-view surprisal, what agents see, the control agents' order."""
 
 from __future__ import annotations
 
@@ -12,7 +12,14 @@ import numpy as np
 import pytest
 
 from ex2_gym.agents import AGENT_INFO_KEYS, agent_info
-from ex2_gym.metrics.surprisal import navigation_score, novel_view_mask, novel_view_score
+from ex2_gym.metrics.surprisal import (
+    FRESH_VIEW_AREA,
+    exploration_score,
+    exploration_weights,
+    navigation_score,
+    novel_view_mask,
+    novel_view_score,
+)
 
 D15 = math.radians(15)
 
@@ -43,6 +50,16 @@ def test_novel_view_score_counts_only_novel_steps():
     assert novel_view_score(s, (0.1, 0.1, 0.0), poses) == 0.0
     walk = [(0.1 + 0.25 * (t + 1), 0.1, 0.0) for t in range(40)]  # a new cell every step
     assert novel_view_score(s, (0.1, 0.1, 0.0), walk) == navigation_score(s)
+
+
+def test_exploration_score_counts_a_step_by_the_floor_it_shows_first():
+    s = np.full(40, 0.5)
+    assert exploration_score(s, np.zeros(40)) == 0.0  # new poses or not, nothing new in view: nothing
+    assert exploration_score(s, np.full(40, 2 * FRESH_VIEW_AREA)) == navigation_score(s)  # capped at a fresh view
+    half = exploration_score(s, np.full(40, FRESH_VIEW_AREA / 2))
+    assert half == pytest.approx(navigation_score(s) / 2)
+    assert exploration_weights([0.0, FRESH_VIEW_AREA / 4, 5.0]).tolist() == [0.0, 0.25, 1.0]
+    assert FRESH_VIEW_AREA == pytest.approx(1.136, abs=1e-3)
 
 
 def test_agents_see_only_the_non_privileged_info():
@@ -80,17 +97,44 @@ def _records(spec, episodes, steps, out):
 
 
 @pytest.mark.slow
-def test_control_agents_keep_their_order_on_area_and_novel_view_surprisal(tmp_path):
-    """bump > random > spin > alternate, on area seen and on novel-view surprisal."""
+def test_control_agents_keep_their_order_on_area_and_exploration_surprisal(tmp_path):
+    """bump > random > spin > alternate, on area seen and on exploration surprisal (and on the
+    results-v2 novel-view surprisal)."""
     from ex2_gym.bench.report import score_records
 
     episodes = _episodes(tmp_path, "controls", houses=6, seed=7, steps=400)
     order = ["baselines.controls:bump", "baselines.random", "baselines.controls:spin",
              "baselines.controls:alternate"]
     summary = {a: score_records(a, _records(a, episodes, 400, tmp_path / a))["summary"] for a in order}
-    for measure in ("area", "novel_surprisal"):
+    for measure in ("area", "explore_surprisal", "novel_surprisal"):
         means = [summary[a][measure]["mean"] for a in order]
         assert means == sorted(means, reverse=True) and len(set(means)) == 4, (measure, means)
+
+
+@pytest.mark.slow
+def test_circling_in_one_spot_wins_novel_poses_but_not_exploration_surprisal(tmp_path):
+    """The circle control enters a new pose bin at almost every step and stays within 2 m: it
+    beats random on novel-view surprisal (the results-v2 column it games) and ranks below it on
+    area seen and on exploration surprisal, in full 1,000-step episodes as the board runs them."""
+    from ex2_gym.bench.report import score_records
+
+    episodes = _episodes(tmp_path, "circling", houses=6, seed=11, steps=1000)
+    summary = {a: score_records(a, _records(a, episodes, 1000, tmp_path / a))["summary"]
+               for a in ("baselines.controls:circle", "baselines.random")}
+    circle, rnd = summary["baselines.controls:circle"], summary["baselines.random"]
+    assert circle["novel_surprisal"]["mean"] > rnd["novel_surprisal"]["mean"]
+    assert circle["area"]["mean"] < rnd["area"]["mean"]
+    assert circle["explore_surprisal"]["mean"] < rnd["explore_surprisal"]["mean"]
+
+
+def test_the_circle_control_stays_near_its_start_on_new_poses(tmp_path):
+    (ep,) = episodes = _episodes(tmp_path, "circle", houses=1, seed=5, steps=300)
+    (rec,) = _records("baselines.controls:circle", episodes, 300, tmp_path / "c")
+    xy = np.asarray(rec["poses"])[:, :2]
+    assert np.hypot(*(xy - np.asarray(ep.start[:2])).T).max() <= 2.0 + 0.25 + 0.2  # a step and a body beyond
+    assert novel_view_mask(rec["start"], rec["poses"]).mean() > 0.6
+    assert len(rec["new_area"]) == 300  # what each step added; the start's view is not a step's
+    assert 0 < sum(rec["new_area"]) < rec["area_seen"][-1]
 
 
 def test_edge_jitter_never_moves_and_wins_only_the_papers_measure(tmp_path):
@@ -128,7 +172,8 @@ def test_a_privileged_agent_runs_in_its_own_track(tmp_path):
     assert res.returncode == 0, res.stderr
     results = json.loads((tmp_path / "run" / "results.json").read_text())
     assert results["track"] == "privileged" and results["name"] == "peek_agent-privileged"
-    assert results["version"] == 2 and set(results["spearman"]) == {"surprisal", "novel_surprisal"}
+    assert results["version"] == 3
+    assert set(results["spearman"]) == {"surprisal", "novel_surprisal", "explore_surprisal"}
 
     from ex2_gym.bench.report import write_leaderboard
 
@@ -138,7 +183,7 @@ def test_a_privileged_agent_runs_in_its_own_track(tmp_path):
     (tmp_path / "results" / "b.json").write_text(json.dumps(std))
     board = write_leaderboard(tmp_path / "results", tmp_path / "board.md").read_text()
     assert "privileged track" in board and board.index("| plain |") < board.index("privileged track")
-    assert "novel-view surprisal" in board and "Spearman correlation with area seen over the episodes" in board
+    assert "exploration surprisal" in board and "Spearman correlation with area seen over the episodes" in board
     assert "against the random agent" not in board  # no random row here
 
 
@@ -169,3 +214,29 @@ def test_how_a_run_moved_counts_forward_steps_reversals_and_collisions():
     assert "70 % forward steps, 20 % turns that undo the turn before, 1 collisions per episode" in line
     assert "(25 % of all its forward steps)" in line  # 2 collisions in 8 forward steps
     assert motion({"actions": "", "collisions": 0})["forward"] == 0.0
+
+
+def test_runs_compare_episode_by_episode(tmp_path, capsys):
+    from ex2_gym.bench.compare import CompareError, main, paired_difference
+
+    def results(name: str, areas: list[float], version: int = 3) -> dict:
+        per = [{"episode": f"e{k}", "area": a, "objects": None, "explore_surprisal": a / 10, "surprisal": 1.0}
+               for k, a in enumerate(areas)]
+        return {"format": "ex2-nav-results", "version": version, "name": name, "agent": {"spec": name},
+                "episode_set": {"name": "s", "checksum": "c"}, "steps": 1000, "reference": "r", "per_episode": per}
+
+    run, base = results("a", [10.0, 12.0, 14.0, 9.0]), results("b", [8.0, 12.0, 11.0, 9.5])
+    d = paired_difference(run, base, "area")
+    assert d["mean"] == pytest.approx(1.125) and d["n"] == 4 and d["wins"] == 2 and d["ci95"] > 0
+    assert paired_difference(run, base, "objects") is None  # no object counts in these houses
+    assert paired_difference(run, results("old", [1, 2, 3, 4], version=2), "explore_surprisal") is None
+    with pytest.raises(CompareError, match="differ in 'episode_set'"):
+        paired_difference(run, base | {"episode_set": {"name": "t", "checksum": "d"}}, "area")
+    for name, doc in (("a.json", run), ("b.json", base)):
+        (tmp_path / name).write_text(json.dumps(doc))
+    assert main([str(tmp_path / "a.json"), "--against", str(tmp_path / "b.json")]) == 0
+    assert "| a | b | +1.12 ± " in capsys.readouterr().out
+    (tmp_path / "bad.json").write_text("[1]")
+    with pytest.raises(SystemExit) as bad:
+        main([str(tmp_path / "bad.json"), "--against", str(tmp_path / "b.json")])
+    assert bad.value.code == 2 and "bad.json: not an 'ex2-nav-results' file" in capsys.readouterr().err

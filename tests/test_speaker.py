@@ -131,7 +131,7 @@ def test_oracle_run_gives_table_two_and_speech_records_that_rescore(tmp_path):
     assert results["name"] == "bump+oracle" and results["speech"]["oracle"] is True
     records = [read_record(p) for p in sorted((out / "records").glob("*.json"))]
     rec = records[0]
-    assert rec["version"] == 2 and [d["step"] for d in rec["decisions"]] == list(range(20, 201, 20))
+    assert rec["version"] == 3 and [d["step"] for d in rec["decisions"]] == list(range(20, 201, 20))
     assert rec["captioner"]["resolution"] == [128, 128] and all(d["text"] for d in rec["decisions"])
     # re-applying a policy to the record gives exactly the speech the bench wrote
     policy = make_policy("object", 1)

@@ -10,3 +10,8 @@ for m in rgbd rgb depth; do
   ex2-train --agent curiosity --modality "$m" "${V3[@]}" --out "runs/v3-curiosity-$m" \
     --export "baselines/checkpoints/curiosity-$m.pt"
 done
+# issue 28: the stack's sanity check (eX²'s network and PPO settings on the coverage reward), and the
+# named novelty variant (eX² plus an episodic count bonus b / sqrt(n), b = 0.02; never reported as eX²)
+ex2-train --agent coverage --modality rgbd "${V3[@]}" --out runs/v3-coverage-rgbd --export baselines/checkpoints/coverage.pt
+ex2-train --agent ex2 --modality rgbd "${V3[@]}" --curiosity-options novelty_bonus=0.02 --out runs/v3-ex2-novelty-rgbd \
+  --export baselines/checkpoints/ex2-novelty.pt

@@ -4,6 +4,7 @@ pack a run into a leaderboard submission and score submissions by replaying them
     ex2-bench --agent baselines.ex2 --split mini          run and score an agent
     ex2-bench submit RUN_DIR -o NAME.ex2sub               pack a finished run
     ex2-bench score NAME.ex2sub [--leaderboard]           replay a submission and score it
+    ex2-bench compare RUN.json --against BASE.json        paired differences, episode by episode
 
 A run writes into ``--out`` (default ``bench-runs/<name>-<split>``): ``records/`` (one record per
 finished episode, written as it finishes), ``results.json``, ``table.md`` (the paper's Table I
@@ -73,10 +74,15 @@ def main(argv: list[str] | None = None) -> int:
         from ex2_gym.bench import scoring
 
         return scoring.submit_main(argv[1:]) if argv[0] == "submit" else scoring.score_main(argv[1:])
+    if argv and argv[0] == "compare":
+        from ex2_gym.bench import compare
+
+        return compare.main(argv[1:])
     parser = argparse.ArgumentParser(prog="ex2-bench", description=__doc__.split("\n\n")[0],
                                      epilog="subcommands: 'ex2-bench submit RUN_DIR -o NAME.ex2sub' packs a finished "
                                             "run into a leaderboard submission; 'ex2-bench score NAME.ex2sub' replays "
-                                            "and scores one (each has --help)")
+                                            "and scores one; 'ex2-bench compare RUN.json --against BASE.json' "
+                                            "pairs two runs episode by episode (each has --help)")
     parser.add_argument("--agent", required=True, help="agent module (baselines.ex2) or module:factory")
     parser.add_argument("--agent-option", action="append", default=[], metavar="KEY=VALUE",
                         help="keyword passed to the agent's factory (repeatable), e.g. modality=rgb")

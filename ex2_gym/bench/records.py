@@ -17,6 +17,10 @@ captioner's declared ``provenance`` when it has one) with each
 decision's ``text`` and ``category_fractions`` (mpcat40 name -> fraction of the caption view's
 pixels, at the captioner's resolution; absent categories cover 0). Version 1 records still
 read, as navigation-only records (no ``decisions``).
+
+Version 3 adds ``new_area``: the floor area first seen at each step, m² (``info["new_area"]``,
+4 decimals), which exploration surprisal weighs each step by. Version 1 and 2 records still
+read; they have no exploration-surprisal score.
 Records are written atomically, so a record on disk is complete or absent.
 """
 
@@ -27,8 +31,8 @@ from pathlib import Path
 from typing import Any, Final
 
 RECORD_FORMAT: Final[str] = "ex2-episode-record"
-RECORD_VERSION: Final[int] = 2
-READABLE_VERSIONS: Final[tuple[int, ...]] = (1, 2)
+RECORD_VERSION: Final[int] = 3
+READABLE_VERSIONS: Final[tuple[int, ...]] = (1, 2, 3)
 _REQUIRED: Final[dict[str, type | tuple[type, ...]]] = {
     "episode": str, "scene": str, "start": list, "seed": int, "agent": dict, "episode_set": dict,
     "reference": str, "steps": int, "actions": str, "poses": list, "collisions": int,
@@ -82,6 +86,12 @@ def read_record(path: Path) -> dict[str, Any]:
                                  f"({doc['steps']}) entries; delete the file to run that episode again")
     if doc["version"] >= 2:
         _check_decisions(path, doc)
+    if doc["version"] >= 3:
+        new = doc.get("new_area")
+        if not isinstance(new, list) or len(new) != doc["steps"] or not all(
+                isinstance(a, (int, float)) and not isinstance(a, bool) and 0.0 <= a < 1e6 for a in new):
+            raise EpisodeRecordError(f"{path}: a version-3 record needs 'new_area', one area in m² (≥ 0) per step "
+                                     f"({doc['steps']}); delete the file to run that episode again")
     return doc
 
 

@@ -2,17 +2,20 @@
 
 Per episode (from its record): the area seen after all steps (m², the ranking measure, as
 Active Neural SLAM and exploring_exploration report exploration), the fraction of the house's
-speaker-category objects seen at ≥ 1 % of the image at least once, novel-view surprisal and
-the paper's reference surprisal score (``ex2_gym.metrics.surprisal``). Means with 95 %
-confidence intervals over episodes, and the Spearman correlation of each surprisal column with
-area seen over the run's episodes.
+speaker-category objects seen at ≥ 1 % of the image at least once, exploration surprisal,
+novel-view surprisal and the paper's reference surprisal score (``ex2_gym.metrics.surprisal``).
+Means with 95 % confidence intervals over episodes, and the Spearman correlation of each
+surprisal column with area seen over the run's episodes.
 
-Results file ``results.json`` (``"format": "ex2-nav-results"``, ``"version": 2``): ``name``,
+Results file ``results.json`` (``"format": "ex2-nav-results"``, ``"version": 3``): ``name``,
 ``agent``, ``track`` (``"standard"``, or ``"privileged"`` for agents given the full info dict),
 ``episode_set``, ``reference``, ``episodes`` (count), ``per_episode`` (episode, surprisal,
-novel_surprisal, area, objects), ``summary`` (mean, ci95, n for each measure), ``spearman``
-(surprisal and novel_surprisal against area). Version 1 files (no novel-view column, no
-track) still read.
+novel_surprisal, explore_surprisal, area, objects), ``summary`` (mean, ci95, n for each
+measure), ``spearman`` (each surprisal column against area). Version 3 is the scoring with
+exploration surprisal, the board's surprisal column; older files still read and are marked on
+the board (version 2: novel-view surprisal, which circling in one spot games; version 1: no
+track and neither column), their exploration column empty, so that they are never compared
+with version 3 on it.
 """
 
 from __future__ import annotations
@@ -28,8 +31,10 @@ from ex2_gym.metrics.navigation import episode_scores
 from ex2_gym.metrics.stats import Summary, mean_ci95
 
 RESULTS_FORMAT: Final[str] = "ex2-nav-results"
-RESULTS_VERSION: Final[int] = 2
-MEASURES: Final[tuple[str, ...]] = ("area", "objects", "novel_surprisal", "surprisal")
+RESULTS_VERSION: Final[int] = 3
+MEASURES: Final[tuple[str, ...]] = ("area", "objects", "explore_surprisal", "novel_surprisal", "surprisal")
+#: The surprisal columns each results file correlates with area seen.
+SURPRISAL_COLUMNS: Final[tuple[str, ...]] = ("surprisal", "novel_surprisal", "explore_surprisal")
 #: The checkout this package runs from (an editable install), where the leaderboard lives.
 CHECKOUT: Final[Path] = Path(__file__).resolve().parents[2]
 RESULTS_DIR: Final[Path] = CHECKOUT / "benchmark" / "results"
@@ -48,7 +53,13 @@ def spearman(xs: list[float | None], ys: list[float | None]) -> float | None:
 
 
 def score_records(name: str, records: list[dict[str, Any]], track: str = "standard") -> dict[str, Any]:
+    """The results of a run from its records. Exploration surprisal needs every record's
+    per-step ``new_area`` (version 3): a run resumed over older records has none, rather than a
+    mean over part of its episodes."""
     per = [episode_scores(r) for r in records]
+    if any(p["explore_surprisal"] is None for p in per):
+        for p in per:
+            p["explore_surprisal"] = None
     summary = {k: mean_ci95(p[k] for p in per) for k in MEASURES}
     area = [p["area"] for p in per]
     first = records[0]
@@ -56,7 +67,7 @@ def score_records(name: str, records: list[dict[str, Any]], track: str = "standa
             "track": track, "episode_set": first["episode_set"], "reference": first["reference"],
             "steps": first["steps"], "episodes": len(records), "per_episode": per,
             "summary": {k: {"mean": v.mean, "ci95": v.ci95, "n": v.n} for k, v in summary.items()},
-            "spearman": {k: spearman([p[k] for p in per], area) for k in ("surprisal", "novel_surprisal")}}
+            "spearman": {k: spearman([p[k] for p in per], area) for k in SURPRISAL_COLUMNS}}
 
 
 def _cell(s: dict[str, Any] | None, scale: float = 1.0, digits: int = 2) -> str:
@@ -66,7 +77,7 @@ def _cell(s: dict[str, Any] | None, scale: float = 1.0, digits: int = 2) -> str:
     return f"{s['mean'] * scale:.{digits}f}{ci}"
 
 
-TABLE_HEAD: Final[str] = ("| agent | area seen (m²) ↑ | objects seen (%) ↑ | novel-view surprisal ↑ | "
+TABLE_HEAD: Final[str] = ("| agent | area seen (m²) ↑ | objects seen (%) ↑ | exploration surprisal ↑ | "
                           "surprisal (paper's measure) | episodes | verified |\n|---|---|---|---|---|---|---|")
 
 
@@ -105,8 +116,11 @@ def _older_set(results: dict[str, Any]) -> bool:
 def table_row(results: dict[str, Any]) -> str:
     s = results["summary"]
     partial = (", partial" if is_partial(results) else "") + (", older set file" if _older_set(results) else "")
+    if results.get("version", 1) < RESULTS_VERSION:
+        partial += f", scored v{results.get('version', 1)}"
+    explore = s.get("explore_surprisal") if results.get("version", 1) >= 3 else None
     return (f"| {results['name']} | {_cell(s['area'], digits=1)} | {_cell(s['objects'], 100.0, 1)} | "
-            f"{_cell(s.get('novel_surprisal'))} | {_cell(s['surprisal'])} | "
+            f"{_cell(explore)} | {_cell(s['surprisal'])} | "
             f"{results['episodes']} ({results['episode_set']['name']}{partial}) | {verification(results)} |")
 
 
@@ -266,7 +280,7 @@ def pooled_spearman(results: list[dict[str, Any]]) -> dict[str, tuple[float | No
     per = [p for r in results for p in r["per_episode"]]
     area = [p["area"] for p in per]
     out = {}
-    for k in ("surprisal", "novel_surprisal"):
+    for k in SURPRISAL_COLUMNS:
         values = [p.get(k) for p in per]
         out[k] = (spearman(values, area), sum(v is not None for v in values))
     return out
@@ -409,13 +423,17 @@ def write_leaderboard(results_dir: Path = RESULTS_DIR, path: Path = LEADERBOARD)
              "`benchmark/results/*.json`; never edited by hand. *verified*: `replayed` rows were scored by "
              "replaying a submission's actions in the environment (`ex2-bench score`); `self-reported` rows "
              "come from the runner's own records.",
-             "Ranked by area seen (m² of floor seen in the episode). Novel-view surprisal counts the reference "
-             "surprisal only on steps into a pose (0.25 m cell, 15° heading bin) not visited before in the "
-             "episode; the paper's measure counts every step and is kept for comparison with the paper, "
-             "although an agent that never moves wins it (README, \"What each column rewards\"). Surprisal "
+             "Ranked by area seen (m² of floor seen in the episode). Exploration surprisal counts each step's "
+             "reference surprisal in proportion to the floor it shows for the first time in the episode (the "
+             "newly seen area over the 1.14 m² one 15° turn reveals in open floor, capped at 1), so a step "
+             "that shows nothing new earns nothing however new its pose; the paper's measure counts every "
+             "step and is kept for comparison with the paper, although an agent that never moves wins it "
+             "(README, \"What each column rewards\"). Rows marked *scored v2* were scored before that column "
+             "existed (results version 2, whose novel-view surprisal an agent circling in one spot games) "
+             "and show – there: rerun them to compare. Surprisal "
              "is the reference model's (`" + (results[0]["reference"] if results else "") +
              "`), summed over windows of 20 steps and averaged; means ± 95 % confidence intervals over "
-             "episodes. Control agents (spin, alternate, edge_jitter, bump) stay on the board to show what "
+             "episodes. Control agents (spin, alternate, edge_jitter, bump, circle) stay on the board to show what "
              "each column rewards.", ""]
     for (name, track), rs in sorted(groups.items(), key=lambda g: (g[0][0], g[0][1] != "standard", g[0][1])):
         title = f"## Navigation, episode set `{name}` ({rs[0]['steps']} steps per episode)"
@@ -428,9 +446,10 @@ def write_leaderboard(results_dir: Path = RESULTS_DIR, path: Path = LEADERBOARD)
         rho = pooled_spearman(nav)
         lines += [title, "", table(nav), "",
                   f"Spearman correlation with area seen over the episodes above: paper's surprisal "
-                  f"{_rho(rho['surprisal'][0])} ({rho['surprisal'][1]} episodes), novel-view surprisal "
-                  f"{_rho(rho['novel_surprisal'][0])} ({rho['novel_surprisal'][1]} episodes; runs recorded before "
-                  "that column existed show –).", ""]
+                  f"{_rho(rho['surprisal'][0])} ({rho['surprisal'][1]} episodes), exploration surprisal "
+                  f"{_rho(rho['explore_surprisal'][0])} ({rho['explore_surprisal'][1]} episodes), novel-view "
+                  f"surprisal (results v2, not on the board) {_rho(rho['novel_surprisal'][0])} "
+                  f"({rho['novel_surprisal'][1]} episodes).", ""]
         versus = against_random(nav)
         if versus:
             lines += [versus, ""]

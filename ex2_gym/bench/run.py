@@ -180,6 +180,7 @@ class _Episode:
         self.poses: list[list[float]] = []
         self.surprisal: list[float] = []
         self.area: list[float] = []
+        self.new_area: list[float] = []
         self.collisions = 0
         self.decisions: list[dict[str, Any]] = []
         self._caption_renderer: tuple[str, Any] | None = None
@@ -198,6 +199,7 @@ class _Episode:
         self.actions.append(a)
         self.poses.append([round(float(v), 3) for v in self.info["pose"]])
         self.collisions += bool(self.info["collision"])
+        self.new_area.append(round(float(self.info["new_area"]), 4))
         self.frames.append(self.stack.step(self.obs))
         if (t + 1) % 50 == 0 or t + 1 == steps:
             self.area.append(round(self.info["area_seen"], 4))
@@ -315,7 +317,7 @@ def run_batch(episodes: list[Episode], out: Path | None) -> list[dict[str, Any]]
             "start": list(ep.start), "seed": ep.seed,
             "agent": {"spec": spec.agent, "options": spec.agent_options}, "episode_set": spec.episode_set,
             "reference": ref.version, "steps": spec.steps, "actions": "".join(map(str, e.actions)),
-            "poses": e.poses, "collisions": e.collisions, "area_seen": e.area,
+            "poses": e.poses, "collisions": e.collisions, "area_seen": e.area, "new_area": e.new_area,
             "surprisal": [round(s, 5) for s in e.surprisal],
             "objects_seen": len(e.seen & e.house_objects), "objects_total": len(e.house_objects),
             "speaker_period": spec.speaker_period, "decisions": e.decisions,

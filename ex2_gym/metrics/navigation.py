@@ -7,7 +7,10 @@ report, the speakers and the submission scorer.
 - :func:`surprisal_score`: the paper's measure, reference surprisal summed over 20-step
   windows and averaged (:func:`ex2_gym.metrics.surprisal.navigation_score`);
 - :func:`novel_view_surprisal`: the same counting only steps into unvisited poses
-  (:func:`ex2_gym.metrics.surprisal.novel_view_score`);
+  (:func:`ex2_gym.metrics.surprisal.novel_view_score`; gameable by circling in one spot);
+- :func:`exploration_surprisal`: the same weighting each step by the floor it shows for the
+  first time (:func:`ex2_gym.metrics.surprisal.exploration_score`; ``None`` for records
+  before version 3, which lack the per-step ``new_area``);
 - :func:`motion`: how the agent moved (not a score): its share of forward steps, of turns
   that undo the turn just before, and its collisions.
 """
@@ -19,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ex2_gym.metrics.surprisal import navigation_score, novel_view_score
+from ex2_gym.metrics.surprisal import exploration_score, navigation_score, novel_view_score
 
 
 def area_seen(record: dict[str, Any]) -> float:
@@ -39,11 +42,17 @@ def novel_view_surprisal(record: dict[str, Any]) -> float:
     return novel_view_score(np.asarray(record["surprisal"]), record["start"], record["poses"])
 
 
+def exploration_surprisal(record: dict[str, Any]) -> float | None:
+    if "new_area" not in record:
+        return None
+    return exploration_score(np.asarray(record["surprisal"]), record["new_area"])
+
+
 def episode_scores(record: dict[str, Any]) -> dict[str, Any]:
     """Every Table I measure of one record, keyed as in the results file."""
     return {"episode": record["episode"], "surprisal": surprisal_score(record),
-            "novel_surprisal": novel_view_surprisal(record), "area": area_seen(record),
-            "objects": objects_seen(record)}
+            "novel_surprisal": novel_view_surprisal(record), "explore_surprisal": exploration_surprisal(record),
+            "area": area_seen(record), "objects": objects_seen(record)}
 
 
 def motion(record: dict[str, Any]) -> dict[str, float]:
@@ -58,4 +67,5 @@ def motion(record: dict[str, Any]) -> dict[str, float]:
             "collisions": float(record["collisions"])}
 
 
-__all__ = ["area_seen", "episode_scores", "motion", "novel_view_surprisal", "objects_seen", "surprisal_score"]
+__all__ = ["area_seen", "episode_scores", "exploration_surprisal", "motion", "novel_view_surprisal", "objects_seen",
+           "surprisal_score"]

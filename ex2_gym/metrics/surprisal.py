@@ -18,13 +18,22 @@ beside a high-contrast edge out-scores every explorer on it (README, "What each 
 rewards"). *Novel-view surprisal* is the same score with each step counted only when it enters
 a pose not yet visited in the episode (:func:`novel_view_mask`: a 0.25 m cell of the floor and
 a 15° heading bin, the agent's step and turn): views an agent has already had earn nothing the
-second time, so standing still or dithering is worth at most the first sweep.
+second time, so standing still or dithering is worth at most the first sweep. It still pays
+for poses, not views: an agent circling in one spot enters a new pose bin at every step while
+showing itself the same walls (issue 28: 2.5 times random's score, seeing less floor).
+
+*Exploration surprisal* (:func:`exploration_score`, results version 3, the board's column)
+counts each step's surprisal in proportion to the floor it shows for the first time in the
+episode: the weight is the newly seen floor area (``info["new_area"]``, as ``area_seen``
+counts it) over :data:`FRESH_VIEW_AREA`, the area one 15° turn reveals in open, unseen floor,
+capped at 1. A step that shows nothing new earns nothing, however new its pose.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -135,6 +144,27 @@ def novel_view_score(per_step: np.ndarray, start: Sequence[float], poses: Sequen
     into already-visited poses (:func:`novel_view_mask`) counted as 0."""
     s = np.asarray(per_step, dtype=np.float64)
     return navigation_score(np.where(novel_view_mask(start, poses), s, 0.0), window)
+
+
+#: The floor area one 15° turn reveals in open, unseen floor: the wedge of the seen range
+#: (:data:`ex2_gym.sim.topdown.SEEN_RANGE`, 3.2 m) beyond the frustum's lower edge (the default
+#: camera, 1.25 m high with a 90° vertical field of view, sees the floor from 1.25 m out),
+#: (15 / 360) π (3.2² − 1.25²) ≈ 1.136 m². Fixed, so that scores compare across runs.
+FRESH_VIEW_AREA: Final[float] = (15.0 / 360.0) * math.pi * (3.2**2 - 1.25**2)
+
+
+def exploration_weights(new_area: Sequence[float] | np.ndarray) -> np.ndarray:
+    """``float (T,)``: each step's share of a fresh view, min(1, new floor area / :data:`FRESH_VIEW_AREA`)."""
+    a = np.asarray(new_area, dtype=np.float64)
+    return np.clip(a / FRESH_VIEW_AREA, 0.0, 1.0)
+
+
+def exploration_score(per_step: np.ndarray, new_area: Sequence[float] | np.ndarray, window: int = WINDOW) -> float:
+    """Exploration surprisal: :func:`navigation_score` of the per-step surprisal r_t (Eq. 7)
+    weighted by :func:`exploration_weights`, so that only what the step shows for the first
+    time in the episode counts (module docstring)."""
+    s = np.asarray(per_step, dtype=np.float64)
+    return navigation_score(s * exploration_weights(new_area), window)
 
 
 def train_reference(episodes: int = 61, steps: int = 400, epochs: int = 20, seed: int = 0,
