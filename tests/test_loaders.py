@@ -18,11 +18,12 @@ import ex2_gym  # noqa: F401
 from ex2_gym.scenes.labels import LabelMap, normalise, read_mapping
 from ex2_gym.scenes.loaders import LoadOptions, SceneLoadError, detect_format, find_scenes, load_dataset_scene
 from ex2_gym.scenes.loaders.common import read_ply
+from ex2_gym.scenes.loaders.hm3d import category_table as hm3d_category_table
 from ex2_gym.scenes.loaders.hm3d import parse_semantic_txt
 from ex2_gym.scenes.loaders.matterport import parse_house
 from ex2_gym.scenes.loaders.meshfile import read_obj
 from ex2_gym.scenes.loaders.procthor import SAMPLE_HOUSE, load_procthor, read_houses
-from ex2_gym.taxonomy import MPCAT40
+from ex2_gym.taxonomy import CATEGORY_INDEX, MPCAT40
 
 SHARED_HOUSE_SHA256 = "727dfc9ea4b2dbd9d518adb15939d17b0753feb4191a38ff51a6c8aae565f949"
 
@@ -121,12 +122,53 @@ def test_scannet_without_the_tsv_uses_nyu40_labels_then_names(tmp_path):
     assert not any(f.endswith((".labels.ply", ".tsv")) for f in report.files)
 
 
+def test_scannet_reads_its_label_table_as_distributed(tmp_path):
+    """The official table has a row with an empty mpcat40index (furnace) and rows whose index
+    and name disagree (coat rack: 3, chair, named shelving): the scan loads, the empty row maps
+    to misc, the name wins, and both are in the load report; CRLF line ends read too."""
+    main = sf.write_scannet(tmp_path)
+    table = tmp_path / "scannetv2-labels.combined.tsv"
+    rows = table.read_text().splitlines()
+    rows[4] = rows[4].replace("\tchair\t3", "\tsofa\t3")  # chair's row: index 3, name sofa
+    rows += ["99\tfurnace\tfurnace\t1\t39\t\t\t\t\t\t\t\t\t\t\t\t",
+             "100\tcoat rack\tcoat rack\t1\t39\t\t\t\t\t\t\t\t\t\t\tshelving\t3"]
+    table.write_bytes(("\r\n".join(rows) + "\r\n").encode())
+    scene, report = load_dataset_scene(main, cache=False)
+    assert {i.raw_label: i.category_name for i in scene.instances}["chair"] == "sofa"
+    notes = "\n".join(report.notes)
+    assert "'furnace' has mpcat40index '', not a category: mapped to misc" in notes
+    assert "'coat rack' has mpcat40index 3 (chair) but mpcat40 'shelving': mapped to 'shelving'" in notes
+    from ex2_gym.scenes.loaders.scannet import read_label_table
+
+    t = read_label_table(table)
+    assert t["furnace"] == CATEGORY_INDEX["misc"] and t["coat rack"] == CATEGORY_INDEX["shelving"]
+    (tmp_path / "bad.tsv").write_text("a\tb\n1\t2\n")
+    with pytest.raises(SceneLoadError, match="expected the columns 'raw_category' and 'mpcat40index'"):
+        read_label_table(tmp_path / "bad.tsv")
+
+
 def test_hm3d_reads_colours_from_the_texture_and_counts_unknown_names(tmp_path):
     main = sf.write_hm3d(tmp_path)
     scene, report = load_dataset_scene(main, cache=False)
     assert report.misc_labels == {"blorpt": 1}
     assert report.unlabeled_faces == 0
     assert len(scene.rooms) == 2
+
+
+def test_hm3d_names_map_through_hm3ds_own_table_before_the_rules(tmp_path):
+    """HM3D's annotators typed ``chiar`` and ``bathtube``: its category table maps them, the
+    generic rules would not; a user's mapping still comes first; a name in neither is misc."""
+    txt = tmp_path / "x.semantic.txt"
+    txt.write_text('HM3D Semantic Annotations\n1,FF0000,"chiar",0\n2,00FF00,"bathtube",0\n'
+                   '3,0000FF,"cabient",1\n4,FFFF00,"blorpt",1\n')
+    _, table = parse_semantic_txt(txt, LabelMap().with_table(hm3d_category_table()))
+    assert [MPCAT40[i.category] for i in table] == ["chair", "bathtub", "cabinet", "misc"]
+    assert LabelMap().category("chiar") == CATEGORY_INDEX["misc"]  # the rules alone miss it
+    _, mine = parse_semantic_txt(txt, LabelMap({"chiar": "sofa"}).with_table(hm3d_category_table()))
+    assert MPCAT40[mine[0].category] == "sofa"
+    from ex2_gym.scenes.loaders.hm3d import CATEGORY_TABLE
+
+    assert (CATEGORY_TABLE.parent / "LICENSE").read_text().startswith("MIT License")
 
 
 def test_obj_objects_sharing_a_material_stay_separate(tmp_path):
@@ -669,7 +711,8 @@ def test_a_mesh_read_with_the_wrong_up_axis_is_announced(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         load_dataset_scene(path, options=LoadOptions(up="y"), cache=False)  # right: no warning
-    with pytest.warns(UserWarning, match="wrong up axis: its largest flat level covers"):
+    with pytest.warns(UserWarning, match="wrong up axis: its largest flat level covers"), \
+            pytest.warns(UserWarning, match="navigable floor is split"):  # a wall read as the floor
         load_dataset_scene(path, options=LoadOptions(up="z"), cache=False)
 
 
@@ -684,7 +727,8 @@ def test_a_procthor_house_without_doors_is_announced(tmp_path):
     house["doors"] = []
     path = tmp_path / "closed.json"
     path.write_text(json.dumps(house))
-    with pytest.warns(UserWarning, match="no 'doors': every room is closed off"):
+    with pytest.warns(UserWarning, match="no 'doors': every room is closed off"), \
+            pytest.warns(UserWarning, match="navigable floor is split into 10 regions"):
         load_procthor(path)
 
 
@@ -700,3 +744,76 @@ def test_a_scene_edited_on_disk_is_loaded_again_in_the_same_process(tmp_path):
     (tmp_path / "rooms.mtl").write_text("newmtl shared\nKd 0.1 0.6 0.1\n")  # only the material changed
     second = load_scene(str(path))
     assert second is not first and not np.array_equal(second.materials, first.materials)
+
+
+def _two_room_house(door_at: float = 0.5, ids: str = "typed") -> dict:
+    """Two 4 x 4 m rooms side by side (x 0-4 and 4-8), each with its own walls along its floor
+    polygon, so the two walls of the shared wall line run in opposite directions; a doorway
+    ``door_at``..``door_at + 1`` m along the first room's wall (its ``wall0``), and a chair and a
+    bed whose ids carry their types (``typed``) or not (other generators' ``2|0``)."""
+    def room(k: int, x0: float) -> tuple[dict, list[dict]]:
+        poly = [{"x": x0, "y": 0, "z": 0.0}, {"x": x0, "y": 0, "z": 4.0}, {"x": x0 + 4, "y": 0, "z": 4.0},
+                {"x": x0 + 4, "y": 0, "z": 0.0}]
+        walls = [{"id": f"wall|{k}|{a['x']:.2f}|{a['z']:.2f}|{b['x']:.2f}|{b['z']:.2f}", "roomId": f"room|{k}",
+                  "polygon": [a, b, {**a, "y": 2.5}, {**b, "y": 2.5}]} for a, b in zip(poly, poly[1:] + poly[:1])]
+        return {"id": f"room|{k}", "roomType": "Bedroom", "floorPolygon": poly}, walls
+
+    (r1, w1), (r2, w2) = room(1, 0.0), room(2, 4.0)
+    wall0 = next(w for w in w1 if w["id"] == "wall|1|4.00|4.00|4.00|0.00")  # runs from z 4 to 0
+    wall1 = next(w for w in w2 if w["id"] == "wall|2|4.00|0.00|4.00|4.00")  # runs from z 0 to 4
+    chair_id, bed_id = ("Chair|1|0", "Bed|2|0") if ids == "typed" else ("2|0", "small|2|0")
+    return {"rooms": [r1, r2], "walls": w1 + w2,
+            "doors": [{"id": "door|1|2", "assetId": "Doorway_1", "room0": "room|1", "room1": "room|2",
+                       "wall0": wall0["id"], "wall1": wall1["id"],
+                       "holePolygon": [{"x": door_at, "y": 0, "z": 0}, {"x": door_at + 1.0, "y": 2.1, "z": 0}]}],
+            "windows": [],
+            "objects": [{"id": chair_id, "assetId": "Chair_002_1", "position": {"x": 1.0, "y": 0.48, "z": 3.0},
+                         "rotation": {"y": 0}},
+                        {"id": bed_id, "assetId": "Bed_1", "position": {"x": 6.5, "y": 0.5, "z": 2.5},
+                         "rotation": {"y": 90}}]}
+
+
+@pytest.mark.parametrize("door_at", [0.4, 1.5, 2.6])
+def test_a_procthor_doorway_opens_both_walls_whichever_way_they_run(tmp_path, door_at):
+    import warnings
+
+    from scipy.ndimage import label
+
+    path = tmp_path / "two.json"
+    path.write_text(json.dumps(_two_room_house(door_at)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "split into regions" warning
+        scene, _ = load_dataset_scene(path, cache=False)
+    regions, n = label(scene.navmap.navigable())
+    assert n == 1 and scene.navigable_area > 15.0  # both rooms (one is under 13 m² of it), through the doorway
+    # the doorway is where wall0 says, 4 - door_at .. 3 - door_at along z, in both walls
+    r, c = scene.navmap.world_to_cell(4.0, 4.0 - door_at - 0.5)
+    assert scene.navmap.navigable()[r, c]
+
+
+def test_procthor_objects_take_type_and_room_from_the_asset_database_and_floor_plan(tmp_path):
+    path = tmp_path / "untyped.json"
+    path.write_text(json.dumps(_two_room_house(ids="untyped")))
+    scene, report = load_dataset_scene(path, cache=False)
+    placed = {i.raw_label: i for i in scene.instances if i.raw_label in ("Chair", "Bed")}
+    assert placed["Chair"].category_name == "chair" and placed["Bed"].category_name == "bed"
+    assert (placed["Chair"].room, placed["Bed"].room) == (0, 1)
+    assert not any("object id" in n for n in report.notes)
+
+
+def test_a_walled_up_house_warns_with_its_regions(tmp_path):
+    house = _two_room_house()
+    house["doors"][0]["wall1"] = None  # the second room's wall keeps no hole
+    path = tmp_path / "walled.json"
+    path.write_text(json.dumps(house))
+    with pytest.warns(UserWarning, match=r"split into 2 regions \(\d+\.\d, \d+\.\d m²\); episodes start in the"):
+        load_dataset_scene(path, cache=False)
+
+
+def test_a_gltf_whose_buffer_file_is_missing_names_it(tmp_path):
+    path = tmp_path / "rooms.gltf"
+    path.write_text(json.dumps({"asset": {"version": "2.0"}, "buffers": [{"uri": "rooms%20data.bin", "byteLength": 8}],
+                                "meshes": [], "nodes": [], "scenes": [{"nodes": []}], "scene": 0}))
+    with pytest.raises(SceneLoadError, match=r"buffers\[0\] names the file 'rooms%20data.bin', which is not at .*"
+                                             r"rooms data.bin; put it beside the .gltf"):
+        load_dataset_scene(path, cache=False)

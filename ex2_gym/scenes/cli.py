@@ -92,7 +92,8 @@ def main(argv: list[str] | None = None) -> int:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--format", default=None, help="dataset format (default: detected from the file names)")
     common.add_argument("--mapping", default=None, help="label mapping file: JSON {raw name: mpcat40} or CSV")
-    common.add_argument("--up", choices=("y", "z"), default=None, help="up axis of OBJ, Replica or Matterport files")
+    common.add_argument("--up", choices=("y", "z"), default=None,
+                        help="up axis of OBJ, glTF, Replica or Matterport files")
     common.add_argument("--floor-z", type=float, default=None, help="floor height (default: detected)")
     common.add_argument("--assets", default=None, help="ProcTHOR asset database (default: the bundled copy)")
     common.add_argument("--label-table", default=None, help="ScanNet's scannetv2-labels.combined.tsv")

@@ -6,6 +6,8 @@ Datasets label objects with free text (HM3D's ``"kitchen cabinet"``, Replica's
 order; the first that matches wins:
 
 1. the user's mapping file (:func:`read_mapping`), on the normalised name;
+1b. the dataset's own table, where the loader has one (:meth:`LabelMap.with_table`: HM3D's
+   ``hm3dsem_category_mappings.tsv``, which maps the annotators' typos too);
 2. the literal labels ``unlabeled`` / ``unknown`` / ``void`` / an empty name -> ``unlabeled``;
 3. the name *is* an mpcat40 name (``"chest of drawers"``, ``"tv_monitor"``, ``"objects"``);
 4. the name is in :data:`SYNONYMS` (``couch -> sofa``, ``lamp -> lighting``,
@@ -156,13 +158,23 @@ class LabelMap:
 
     def __init__(self, mapping: dict[str, str] | None = None) -> None:
         self.mapping = {normalise(k): CATEGORY_INDEX[v] for k, v in (mapping or {}).items()}
+        self.table: dict[str, int] = {}
         self.misc: Counter[str] = Counter()
+
+    def with_table(self, table: dict[str, str]) -> LabelMap:
+        """Consult a dataset's own raw name -> mpcat40 name table after the user's mapping and
+        before the rules (rule 1b); returns ``self``."""
+        for raw, name in table.items():
+            self.table.setdefault(normalise(raw), CATEGORY_INDEX[name])
+        return self
 
     def category(self, raw: str) -> int:
         """The mpcat40 index of ``raw`` (rules 1-7 of the module docstring)."""
         phrase = normalise(raw)
         if phrase in self.mapping:
             return self.mapping[phrase]
+        if phrase in self.table:
+            return self.table[phrase]
         if phrase in _LITERAL_UNLABELED:
             return UNLABELED
         found = _lookup(phrase)

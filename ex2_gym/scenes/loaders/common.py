@@ -15,7 +15,7 @@ from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 
@@ -25,7 +25,10 @@ from ex2_gym.scenes.scene import Instance, Room, Scene, SceneFileError
 from ex2_gym.taxonomy import MPCAT40
 
 #: Bumped whenever a loader's output changes, so that cached scenes are rebuilt.
-LOADER_VERSION = 3  # 2: floors and walls read two-sided (floor detection and navigable map); 3: lowest storey
+# 2: floors and walls read two-sided (floor detection and navigable map); 3: lowest storey; 4: ProcTHOR holes
+# cut where they are in the world, object types and rooms from the asset database and the floor plan, ScanNet
+# label tables read as distributed
+LOADER_VERSION = 4
 
 FLOOR_BIN = 0.02  # m, height bins of the floor histogram
 SLAB_MAX = 0.3  # m, the thickest floor slab whose underside detect_floor_z skips
@@ -300,12 +303,13 @@ def _materials(mesh: LabelledMesh, face_instance: np.ndarray, instances: list[Ra
 
 
 def assemble_scene(mesh: LabelledMesh, *, name: str, source: str, where: str,
-                   floor_z: float | None = None) -> Scene:
+                   floor_z: float | None = None, up_known: bool = False) -> Scene:
     """Check a loader's mesh, compact the instance table to the instances that own faces (ids
     1..I in the dataset's order), find the floor and build the navigable map.
 
     Raises :class:`SceneLoadError` (naming ``where``) for an empty mesh, NaN vertices, face
-    indices out of range, and a scene with no navigable floor."""
+    indices out of range, and a scene with no navigable floor. Warns when the up axis may be wrong
+    (unless ``up_known``: a format that fixes it) and when the navigable floor is split."""
     v = np.asarray(mesh.vertices, dtype=np.float64)
     f = np.asarray(mesh.faces, dtype=np.int64)
     if v.ndim != 2 or v.shape[1] != 3 or len(v) == 0 or f.ndim != 2 or f.shape[1] != 3 or len(f) == 0:
@@ -355,8 +359,9 @@ def assemble_scene(mesh: LabelledMesh, *, name: str, source: str, where: str,
             "above it; expected a floor under open space (check the up axis with up='y' or up='z', "
             "or pass floor_z)"
         )
-    levels = [largest_flat_level(v, f, axis) for axis in range(3)]
-    if max(levels[0], levels[1]) > UP_AXIS_RATIO * levels[2]:
+    warn_if_split(navmap.navigable(), navmap.cell, where)
+    levels = [largest_flat_level(v, f, axis) for axis in range(3)] if not up_known else []
+    if not up_known and max(levels[0], levels[1]) > UP_AXIS_RATIO * levels[2]:
         import warnings
 
         across = "xy"[int(levels[1] > levels[0])]
@@ -374,6 +379,33 @@ def assemble_scene(mesh: LabelledMesh, *, name: str, source: str, where: str,
                       stacklevel=2)
     scene.validate(where=where)
     return scene
+
+
+#: A dataset scene whose largest navigable region holds less than this share of the navigable
+#: floor is reported: episodes start in the largest region and never reach the rest.
+CONNECTED_SHARE: Final[float] = 0.9
+
+
+def warn_if_split(navigable: np.ndarray, cell: float, where: str) -> list[float]:
+    """The areas (m², largest first) of the 4-connected regions of a navigable grid; warns when the
+    largest holds under :data:`CONNECTED_SHARE` of them all (a walled-up doorway, a closed door,
+    or a floor of separate rooms), naming the regions' sizes."""
+    from scipy.ndimage import label
+
+    labels, n = label(navigable)
+    if n == 0:
+        return []
+    sizes = np.bincount(labels.ravel())[1:].astype(np.float64) * cell**2
+    areas = sorted((float(a) for a in sizes), reverse=True)
+    total = sum(areas)
+    if areas[0] < CONNECTED_SHARE * total:
+        import warnings
+
+        shown = ", ".join(f"{a:.1f}" for a in areas[:6]) + (f" and {len(areas) - 6} more" if len(areas) > 6 else "")
+        warnings.warn(f"{where}: the navigable floor is split into {len(areas)} regions ({shown} m²); episodes start "
+                      f"in the largest, {100 * areas[0] / total:.0f} % of it, and never reach the others: check for "
+                      "closed or walled-up doorways, or load the rooms as separate scenes", stacklevel=3)
+    return areas
 
 
 def require(path: Path, what: str, expected: str) -> Path:

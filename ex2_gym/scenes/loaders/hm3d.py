@@ -6,7 +6,9 @@ object instance; ``<id>.semantic.txt`` lists the instances: a header line
 (``HEX`` = the instance colour as 6 hex digits, ``region`` = room index). Each triangle's
 instance is the colour of the texel nearest to the centroid of its UV triangle (OpenGL's
 nearest-texel rule, so flat-painted faces read their exact colour); a colour that no line
-lists makes the face void, counted in the report. Raw names map to mpcat40 by the rules of
+lists makes the face void, counted in the report. Raw names map to mpcat40 through HM3D's own
+category table (:data:`CATEGORY_TABLE`, habitat-sim's ``hm3dsem_category_mappings.tsv``, MIT;
+it maps the annotators' typos such as ``chiar``), after a user's mapping and before the rules of
 ``ex2_gym.scenes.labels``; names that fall through to ``misc`` are counted in the report.
 
 glTF is Y-up, so vertices are rotated to Z up. HM3D names regions but gives them no type or
@@ -21,7 +23,9 @@ from __future__ import annotations
 
 import csv
 import re
+from functools import lru_cache
 from pathlib import Path
+from typing import Final
 
 import numpy as np
 
@@ -39,6 +43,19 @@ from ex2_gym.scenes.loaders.textures import face_texels, merge_parts, read_textu
 from ex2_gym.scenes.scene import Room, Scene
 
 HEADER = "HM3D Semantic Annotations"
+#: HM3D-Semantics' raw name -> mpcat40 table, shipped with its licence (``hm3d_data/README.md``).
+CATEGORY_TABLE: Final[Path] = Path(__file__).with_name("hm3d_data") / "hm3dsem_category_mappings.tsv"
+
+
+@lru_cache(maxsize=1)
+def category_table() -> dict[str, str]:
+    """``raw_category -> mpcat40 name`` from :data:`CATEGORY_TABLE` (rows whose mpcat40 name is not
+    one are left to the rules)."""
+    from ex2_gym.taxonomy import CATEGORY_INDEX
+
+    with CATEGORY_TABLE.open(newline="", encoding="utf-8") as fh:
+        return {row["raw_category"]: row["mpcat40"].strip() for row in csv.DictReader(fh, delimiter="\t")
+                if row.get("raw_category") and (row.get("mpcat40") or "").strip() in CATEGORY_INDEX}
 _HEX = re.compile(r"^[0-9A-Fa-f]{6}$")
 
 
@@ -76,7 +93,7 @@ def parse_semantic_txt(path: Path, labels: LabelMap) -> tuple[dict[int, int], li
 def load_hm3d(path: Path, *, labels: LabelMap | None = None, floor_z: float | None = None
               ) -> tuple[Scene, LoadReport]:
     """Load ``<id>.semantic.glb`` and the ``<id>.semantic.txt`` beside it."""
-    labels = labels or LabelMap()
+    labels = (labels or LabelMap()).with_table(category_table())
     scene_id = path.name[: -len(".semantic.glb")]
     txt = path.with_name(f"{scene_id}.semantic.txt")
     colours, table = parse_semantic_txt(txt, labels)

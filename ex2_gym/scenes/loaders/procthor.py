@@ -2,12 +2,17 @@
 
 A house lists ``rooms`` (``floorPolygon`` in world x/z, ``roomType``), ``walls`` (one per room
 edge, four corners; ``"empty": true`` marks an open boundary; ``roomId: "exterior"`` the outside
-of the house), ``doors`` and ``windows`` (a ``holePolygon`` in the coordinates of ``wall0``:
-x along the wall from its first corner, y up) and ``objects`` (``id`` = ``<ObjectType>|...``,
+of the house), ``doors`` and ``windows`` (a ``holePolygon`` in the coordinates of ``wall0``: x
+along the wall from its first corner, y up; the hole is cut in ``wall1`` where it lies in the
+world, since the two walls of a doorway run in opposite directions) and ``objects`` (``id``,
 ``assetId``, ``position`` = centre of the asset's bounding box, ``rotation`` in degrees,
-``children`` standing on or fixed to it). Units are metres; Unity's frame is left-handed with Y
-up, so ``(x, y, z)`` maps to our right-handed Z-up ``(x, z, y)`` (the floor plan seen from above
-is unchanged) and a rotation ``R`` to ``C R C`` with ``C`` that axis swap.
+``children`` standing on or fixed to it). An object's type is its asset's in the asset database
+(ProcTHOR-10K's ids happen to start with it, other generators' ids such as ``2|0`` or
+``small|2|0`` do not), and its room the room whose floor polygon holds its centre; the id is
+read only when the database or the floor plan cannot say, and the load report counts those.
+Units are metres; Unity's frame is left-handed with Y up, so ``(x, y, z)`` maps to our
+right-handed Z-up ``(x, z, y)`` (the floor plan seen from above is unchanged) and a rotation
+``R`` to ``C R C`` with ``C`` that axis swap.
 
 The geometry of ProcTHOR's assets is not redistributable, so each object becomes one of our own
 furniture models (``ex2_gym.scenes.furniture``) of its mpcat40 category, scaled to fill exactly
@@ -242,6 +247,8 @@ class _Builder:
         self.rng = np.random.default_rng(seed)
         self.instances: list[RawInstance] = []
         self.labels = labels
+        self.room_polygons: list[np.ndarray] = []
+        self.from_id = {"types": 0, "rooms": 0}  # what the object ids had to supply (load report)
 
     def new_instance(self, category: int, raw: str, room: int) -> int:
         """Add an instance; its id (1-based)."""
@@ -297,6 +304,7 @@ def load_procthor(path: Path, *, house: dict[str, Any] | None = None, name: str 
     try:
         rooms, room_index = _build_rooms(b, house, where)
         _build_walls(b, house, room_index, where)
+        b.room_polygons = [np.asarray(r.footprint) for r in rooms]
         for obj in house.get("objects", []):
             _build_object(b, obj, db, room_index, where, db_path)
     except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
@@ -305,9 +313,13 @@ def load_procthor(path: Path, *, house: dict[str, Any] | None = None, name: str 
         raise SceneLoadError(f"{where}: malformed house ({type(exc).__name__}: {exc}); expected ProcTHOR's "
                              "house schema (rooms.floorPolygon, walls.polygon, objects.position ...)") from None
     report.misc_labels = labels.misc
+    for what, n in b.from_id.items():
+        if n:
+            report.notes.append(f"{n} object {what} read from the object id (not in the asset database / floor plan)")
     v, f, fi, fm, mats = b.mesh.build()
     mesh = LabelledMesh(v, f, fi, b.instances, rooms=rooms, face_material=fm, materials=mats)
-    scene = assemble_scene(mesh, name=name or path.stem, source="procthor", where=where, floor_z=0.0)
+    scene = assemble_scene(mesh, name=name or path.stem, source="procthor", where=where, floor_z=0.0,
+                           up_known=True)  # the format fixes Y up (Unity) and the floor at y = 0
     return scene, report
 
 
@@ -341,6 +353,33 @@ def _build_rooms(b: _Builder, house: dict[str, Any], where: str) -> tuple[list[R
     return rooms, index
 
 
+def _wall_line(w: dict[str, Any], where: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """A wall's first floor corner, unit direction and length in the floor plan (x, z)."""
+    base = [p for p in w["polygon"] if abs(float(p["y"])) < 1e-6]
+    if len(base) < 2:
+        raise SceneLoadError(f"{where}: wall {w.get('id')!r} has no two corners at y = 0")
+    p0 = np.array([float(base[0]["x"]), float(base[0]["z"])])
+    p1 = np.array([float(base[1]["x"]), float(base[1]["z"])])
+    length = float(np.linalg.norm(p1 - p0))
+    return p0, (p1 - p0) / max(length, 1e-12), length
+
+
+def _hole_span(item: dict[str, Any], wall_id: str, lines: dict[str, tuple[np.ndarray, np.ndarray, float]]
+               ) -> tuple[float, float]:
+    """Where a door's or window's hole lies along wall ``wall_id``, from that wall's first corner.
+    ``holePolygon`` is in the coordinates of ``wall0``; the hole is placed in the world from
+    ``wall0`` and measured along the other wall, which may run the opposite way (the two walls
+    of a doorway, one per room, do)."""
+    hx0, hx1 = float(item["holePolygon"][0]["x"]), float(item["holePolygon"][1]["x"])
+    home = str(item.get("wall0"))
+    if wall_id == home or home not in lines or wall_id not in lines:
+        return hx0, hx1
+    p0, u, _ = lines[home]
+    q0, v, _ = lines[wall_id]
+    a, b = (float((p0 + u * x - q0) @ v) for x in (hx0, hx1))
+    return min(a, b), max(a, b)
+
+
 def _build_walls(b: _Builder, house: dict[str, Any], room_index: dict[str, int], where: str) -> None:
     holes: dict[str, list[tuple[str, dict[str, Any]]]] = {}
     for kind in ("doors", "windows"):
@@ -350,31 +389,26 @@ def _build_walls(b: _Builder, house: dict[str, Any], room_index: dict[str, int],
                     holes.setdefault(str(item[key]), []).append((kind, item))
     polygons = {str(r["id"]): np.asarray([(float(p["x"]), float(p["z"])) for p in r["floorPolygon"]])
                 for r in house["rooms"]}
+    lines = {str(w["id"]): _wall_line(w, where) for w in house["walls"] if "id" in w}
     built: set[str] = set()
     for w in house["walls"]:
         rid = str(w.get("roomId"))
         if w.get("empty") or rid not in room_index:
             continue
         pts = w["polygon"]
-        base = [p for p in pts if abs(float(p["y"])) < 1e-6]
-        if len(base) < 2:
-            raise SceneLoadError(f"{where}: wall {w.get('id')!r} has no two corners at y = 0")
         height = max(float(p["y"]) for p in pts)
-        p0 = np.array([float(base[0]["x"]), float(base[0]["z"])])
-        p1 = np.array([float(base[1]["x"]), float(base[1]["z"])])
-        length = float(np.linalg.norm(p1 - p0))
+        p0, u, length = _wall_line(w, where)
         if length < 1e-6:
             continue
-        u = (p1 - p0) / length
         normal = np.array([-u[1], u[0]])
-        mid = (p0 + p1) / 2
+        mid = p0 + u * length / 2
         side = 1.0 if _inside(polygons[rid], *(mid + 0.05 * normal)) else -1.0
         frame = Frame(float(p0[0]), float(p0[1]), math.atan2(u[1], u[0]))
         k = room_index[rid]
         wall_rgb = srgb(w.get("color") or (w.get("material") or {}).get("color"), (0.88, 0.87, 0.84))
         inst = b.new_instance(CATEGORY_INDEX["wall"], "wall", k)
         mat = b.mesh.material(wall_rgb, PLASTER)
-        cut = sorted(((float(h["holePolygon"][0]["x"]), float(h["holePolygon"][1]["x"]),
+        cut = sorted(((*_hole_span(h, str(w["id"]), lines),
                        float(h["holePolygon"][0]["y"]), float(h["holePolygon"][1]["y"]), kind, h)
                       for kind, h in holes.get(str(w["id"]), [])), key=lambda t: t[0])
         y0, y1 = sorted((0.0, side * WALL_T))
@@ -422,22 +456,27 @@ def _opening(b: _Builder, kind: str, item: dict[str, Any], frame: Frame,
 def _build_object(b: _Builder, obj: dict[str, Any], db: dict[str, tuple[str, tuple[float, float, float]]],
                   room_index: dict[str, int], where: str, db_path: Path) -> None:
     oid = str(obj["id"])
-    otype = oid.split("|")[0]
     asset = str(obj.get("assetId"))
     if asset not in db:
         raise SceneLoadError(f"{where}: object {oid!r} uses asset {asset!r}, which is not in the asset "
                              f"database {db_path}; pass the database of this house's ProcTHOR version "
                              "with assets=PATH")
-    size_x, size_y, size_z = db[asset][1]
-    parts = oid.split("|")
-    room_key = parts[2] if len(parts) > 2 and parts[1] == "surface" else (parts[1] if len(parts) > 1 else "")
-    room = room_index.get(f"room|{room_key}", -1)
+    otype, (size_x, size_y, size_z) = db[asset]
+    if not otype:
+        otype = oid.split("|")[0]
+        b.from_id["types"] += 1
+    p = obj["position"]
+    centre = _C @ np.array([float(p["x"]), float(p["y"]), float(p["z"])])
+    room = next((k for k, poly in enumerate(b.room_polygons) if _inside(poly, float(centre[0]), float(centre[1]))), -1)
+    if room < 0:  # outside the floor plan (a window's blinds, say): the id's room, if it names one
+        parts = oid.split("|")
+        key = parts[2] if len(parts) > 2 and parts[1] == "surface" else (parts[1] if len(parts) > 1 else "")
+        room = room_index.get(f"room|{key}", -1)
+        b.from_id["rooms"] += room >= 0
     cat_name = OBJECT_TYPES.get(otype)
     cat = CATEGORY_INDEX[cat_name] if cat_name else b.labels.category(otype)
     model = _TYPE_MODELS.get(otype) or _CATEGORY_MODELS.get(MPCAT40[cat], _box_model)
     inst = b.new_instance(cat, otype, room)
-    p = obj["position"]
-    centre = _C @ np.array([float(p["x"]), float(p["y"]), float(p["z"])])
     b.place_model(model, inst, (size_x, size_z, size_y), _rotation(obj.get("rotation") or {}), centre)
     for child in obj.get("children", []) or []:
         _build_object(b, child, db, room_index, where, db_path)

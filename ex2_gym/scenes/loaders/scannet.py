@@ -8,7 +8,11 @@ vertices (of its first vertex when all three differ). The category of an object 
 in order:
 
 1. ``scannetv2-labels.combined.tsv`` (its ``raw_category`` -> ``mpcat40index`` columns) when the
-   user has it: in the scan folder, one of its two parents, or passed as ``label_table=``;
+   user has it: in the scan folder, one of its two parents, or passed as ``label_table=``. The
+   table is read as ScanNet distributes it: a row whose ``mpcat40index`` is empty or not a
+   category (``furnace`` has none) takes its ``mpcat40`` name when that is one, else maps to
+   ``misc``; a row whose index and name disagree (``coat rack``: index 3, chair, name
+   shelving) takes the name. Each such row is listed in the load report's notes;
 2. else ``<scan>_vh_clean_2.labels.ply`` (vertex ``label`` = NYU40 class; values 0 and above 40
    are unlabeled): the majority NYU40 class of the object's vertices, through :data:`NYU40_TO_MPCAT40`;
 3. else the object's label through the name rules of ``ex2_gym.scenes.labels``.
@@ -38,7 +42,7 @@ from ex2_gym.scenes.loaders.common import (
     vertex_rgb,
 )
 from ex2_gym.scenes.scene import Room, Scene
-from ex2_gym.taxonomy import CATEGORY_INDEX, NUM_CATEGORIES
+from ex2_gym.taxonomy import CATEGORY_INDEX, MPCAT40, NUM_CATEGORIES
 
 LABEL_TABLE: Final[str] = "scannetv2-labels.combined.tsv"
 
@@ -63,23 +67,41 @@ def _read_json(path: Path, what: str) -> dict:  # type: ignore[type-arg]
     return doc
 
 
-def read_label_table(path: Path) -> dict[str, int]:
-    """``raw_category`` (normalised) -> mpcat40 index from ``scannetv2-labels.combined.tsv``."""
-    with path.open(newline="") as fh:
-        reader = csv.DictReader(fh, delimiter="\t")
-        if not reader.fieldnames or not {"raw_category", "mpcat40index"} <= set(reader.fieldnames):
-            raise SceneLoadError(f"{path}: expected the columns 'raw_category' and 'mpcat40index' "
-                                 f"(got {reader.fieldnames})")
-        out = {}
-        for n, row in enumerate(reader, 2):
-            try:
-                idx = int(row["mpcat40index"])
-            except (TypeError, ValueError):
-                raise SceneLoadError(f"{path}, line {n}: mpcat40index {row['mpcat40index']!r} is not an "
-                                     "integer") from None
-            if not 0 <= idx < NUM_CATEGORIES:
-                raise SceneLoadError(f"{path}, line {n}: mpcat40index {idx} out of range 0..{NUM_CATEGORIES - 1}")
-            out[normalise(row["raw_category"])] = idx
+def read_label_table(path: Path, notes: list[str] | None = None) -> dict[str, int]:
+    """``raw_category`` (normalised) -> mpcat40 index from ``scannetv2-labels.combined.tsv``, as
+    distributed (module docstring); a line per row that needed a decision goes to ``notes``."""
+    try:
+        with path.open(newline="", encoding="utf-8", errors="replace") as fh:
+            reader = csv.DictReader(fh, delimiter="\t")
+            fields = [f.strip() for f in reader.fieldnames or []]
+            reader.fieldnames = fields
+            if not {"raw_category", "mpcat40index"} <= set(fields):
+                raise SceneLoadError(f"{path}: expected the columns 'raw_category' and 'mpcat40index' of ScanNet's "
+                                     f"label table (got {fields}); pass scannetv2-labels.combined.tsv")
+            rows = list(enumerate(reader, 2))
+    except OSError as exc:
+        raise SceneLoadError(f"{path}: cannot read the label table ({exc.strerror})") from None
+    out: dict[str, int] = {}
+    for n, row in rows:
+        raw = normalise(row.get("raw_category") or "")
+        if not raw:
+            continue
+        cell = (row.get("mpcat40index") or "").strip()
+        name = (row.get("mpcat40") or "").strip()
+        idx = int(cell) if cell.isdigit() and int(cell) < NUM_CATEGORIES else None
+        by_name = CATEGORY_INDEX.get(name)
+        if idx is None:
+            idx = by_name if by_name is not None else CATEGORY_INDEX["misc"]
+            why = f"mpcat40 {name!r}" if by_name is not None else "misc"
+            if notes is not None:
+                notes.append(f"{path.name}, line {n}: {raw!r} has mpcat40index {cell!r}, not a category: "
+                             f"mapped to {why}")
+        elif by_name is not None and by_name != idx:
+            if notes is not None:
+                notes.append(f"{path.name}, line {n}: {raw!r} has mpcat40index {idx} ({MPCAT40[idx]}) but "
+                             f"mpcat40 {name!r}: mapped to {name!r}")
+            idx = by_name
+        out.setdefault(raw, idx)
     return out
 
 
@@ -126,7 +148,7 @@ def load_scannet(path: Path, *, labels: LabelMap | None = None, label_table: Pat
     face_instance = np.where((b == c) & (a != b), b, a)
 
     table_path = label_table or _find_label_table(folder)
-    table = read_label_table(table_path) if table_path else None
+    table = read_label_table(table_path, report.notes) if table_path else None
     nyu = None
     labels_ply = folder / f"{scan}_vh_clean_2.labels.ply"
     if table is not None:

@@ -57,6 +57,30 @@ def _plain_rgb(geometry: Any, faces: np.ndarray) -> np.ndarray | None:
     return None
 
 
+def _check_gltf_files(path: Path) -> None:
+    """A ``.gltf`` names its buffers and images by URI beside it: a missing one is an error that
+    names it (trimesh would fail with a bare assertion)."""
+    import json
+    from urllib.parse import unquote
+
+    if path.suffix.lower() != ".gltf":
+        return
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
+        return  # trimesh's own error names the file
+    if not isinstance(doc, dict):
+        return
+    for kind in ("buffers", "images"):
+        for k, item in enumerate(doc.get(kind) or []):
+            uri = item.get("uri") if isinstance(item, dict) else None
+            if isinstance(uri, str) and uri and not uri.startswith("data:") and "://" not in uri:
+                target = path.parent / unquote(uri)
+                if not target.is_file():
+                    raise SceneLoadError(f"{path}: {kind}[{k}] names the file {uri!r}, which is not at {target}; "
+                                         "put it beside the .gltf (or load the .glb, which holds its buffers)")
+
+
 def read_textured_parts(path: Path, what: str) -> list[TexturedPart]:
     """The mesh nodes of a glTF file with their textures; :class:`SceneLoadError` names ``what``
     was expected when the file cannot be read or holds no triangles."""
@@ -64,6 +88,7 @@ def read_textured_parts(path: Path, what: str) -> list[TexturedPart]:
 
     if not path.is_file():
         raise SceneLoadError(f"{path}: file not found; expected {what}")
+    _check_gltf_files(path)
     try:
         tm = trimesh.load(str(path), force="scene")
     except Exception as exc:  # trimesh raises many types for a broken file
