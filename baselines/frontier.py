@@ -50,7 +50,7 @@ SCAN_STEPS: Final[int] = 24  # the first 360° scan, in 15° turns
 
 @njit(cache=True, nogil=True)
 def _mark_rays(grid: np.ndarray, x0: float, y0: float, dx: np.ndarray, dy: np.ndarray, free_to: np.ndarray,
-               ox: np.ndarray, oy: np.ndarray, cell: float) -> None:
+               ox: np.ndarray, oy: np.ndarray) -> None:
     """Mark cells free along each ray ``(dx, dy)`` (unit, in cells) from ``(x0, y0)`` (cells) up to
     ``free_to`` cells, never over an occupied cell; then mark the obstacle cells ``(ox, oy)``."""
     rows, cols = grid.shape
@@ -211,7 +211,7 @@ class FrontierAgent:
         self._ensure(np.concatenate([[x - reach, x + reach], ox]), np.concatenate([[y - reach, y + reach], oy]))
         x0, y0 = (x - self.origin[0]) / CELL, (y - self.origin[1]) / CELL
         _mark_rays(self.grid, x0, y0, dx, dy, free_to / CELL, (ox - self.origin[0]) / CELL,
-                   (oy - self.origin[1]) / CELL, CELL)
+                   (oy - self.origin[1]) / CELL)
         i, j = int(x0), int(y0)  # the body stands here: its cell is free
         if self.grid[i, j] == UNKNOWN:
             self.grid[i, j] = FREE
