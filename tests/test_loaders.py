@@ -341,6 +341,9 @@ def test_ex2_scene_info_and_preview_on_the_procthor_house(tmp_path, capsys):
     assert main(["info", str(SAMPLE_HOUSE), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert len(doc["rooms"]) == 10 and doc["instances_per_category"]["chair"] == 13
+    share = doc["pixel_share"]  # what the agent sees, by pixels, not by instance count
+    assert abs(sum(share.values()) - 1.0) < 0.01 and next(iter(share)) == "wall" and share["floor"] > 0.1
+    assert "in view     wall " in out
     png = tmp_path / "p.png"
     assert main(["preview", str(SAMPLE_HOUSE), "-o", str(png), "--size", "64"]) == 0
     assert png.stat().st_size > 20_000
@@ -808,6 +811,22 @@ def test_a_walled_up_house_warns_with_its_regions(tmp_path):
     path.write_text(json.dumps(house))
     with pytest.warns(UserWarning, match=r"split into 2 regions \(\d+\.\d, \d+\.\d m²\); episodes start in the"):
         load_dataset_scene(path, cache=False)
+
+
+def test_ex2_scene_info_gives_the_share_of_misc_by_pixels_not_by_instances(tmp_path, capsys):
+    """One misc instance (a room shell the name rules do not know) filling most of every view is
+    one instance, but most of the pixels: ``info`` says both."""
+    from ex2_gym.scenes.cli import main
+
+    path = sf.write_obj(tmp_path / "rooms.obj")
+    text = path.read_text()
+    first = next(line for line in text.splitlines() if line.startswith(("o ", "g ")))
+    path.write_text(text.replace(first, first.split()[0] + " blorptshell", 1))  # the first object: the floor
+    assert main(["info", str(path), "--up", "y"]) == 0
+    out = capsys.readouterr().out
+    assert "'blorptshell'" in out and "1 instances, " in out and "% of the pixels in view" in out
+    share = int(out.split("1 instances, ")[1].split(" %")[0])
+    assert share >= 10  # the floor fills much of every view
 
 
 def test_a_gltf_whose_buffer_file_is_missing_names_it(tmp_path):

@@ -3,6 +3,7 @@
 glTF; see ``ex2_gym.scenes.loaders``).
 
     ex2-scene info PATH                 what was loaded: format, triangles, instances per
+                                        category, the share of the pixels in view per
                                         category, rooms, navigable m², labels mapped to misc
     ex2-scene preview PATH -o out.png   RGB, depth and semantic views and a labelled map
     ex2-scene episodes PATH... -o set.json --per-scene 8
@@ -58,8 +59,34 @@ def describe(scene: Scene, report: dict[str, Any]) -> dict[str, Any]:
         "navigable_m2": round(scene.navigable_area, 2),
         "void_faces": int(np.sum(scene.face_instance == 0)),
         "misc_labels": dict(sorted(report["misc_labels"].items(), key=lambda kv: (-kv[1], kv[0]))),
+        "pixel_share": pixel_share(scene),
         "notes": report.get("notes", []),
     }
+
+
+#: ``ex2-scene info`` measures what the agent sees from this many navigable poses (64x64 views).
+SHARE_VIEWS = 16
+
+
+def pixel_share(scene: Scene, views: int = SHARE_VIEWS, seed: int = 0) -> dict[str, float]:
+    """The share of the pixels of ``views`` views from random navigable poses (64x64, the
+    default camera) that each category covers, largest first: what the agent sees, where an
+    instance count misleads (one ``misc`` room shell may fill most of every view)."""
+    import numpy as np
+
+    from ex2_gym.sim import CameraConfig, Simulator
+    from ex2_gym.sim.renderer import Renderer
+    from ex2_gym.taxonomy import MPCAT40
+
+    sim = Simulator(scene)
+    renderer = Renderer(scene, CameraConfig(64, 64, sim.camera.hfov))
+    rng = np.random.default_rng(seed)
+    counts = np.zeros(len(MPCAT40), dtype=np.int64)
+    for _ in range(views):
+        sim.reset(sim.sample_start(rng))
+        counts += np.bincount(sim.render_with(renderer).category.ravel(), minlength=len(MPCAT40))
+    share = counts / max(int(counts.sum()), 1)
+    return {MPCAT40[i]: round(float(share[i]), 4) for i in np.argsort(-share) if share[i] > 0}
 
 
 def _print_info(d: dict[str, Any]) -> None:
@@ -75,8 +102,14 @@ def _print_info(d: dict[str, Any]) -> None:
     print(f"  rooms       {len(d['rooms'])}")
     for r in d["rooms"]:
         print(f"    {r['id']:>3}  {r['type']:<18}{r['area_m2']:>8.1f} m²")
+    share = d.get("pixel_share", {})
+    if share:
+        top = ", ".join(f"{cat} {100 * v:.0f} %" for cat, v in list(share.items())[:8])
+        print(f"  in view     {top} (of the pixels of {SHARE_VIEWS} views from navigable poses)")
     if d["misc_labels"]:
-        print(f"  mapped to misc ({sum(d['misc_labels'].values())} instances; add them to a --mapping file):")
+        misc = share.get("misc", 0.0)
+        print(f"  mapped to misc ({sum(d['misc_labels'].values())} instances, {100 * misc:.0f} % of the pixels "
+              "in view; add them to a --mapping file):")
         for raw, n in d["misc_labels"].items():
             print(f"    {raw!r:<30}{n:>5}")
     else:
