@@ -58,8 +58,10 @@ def test_a_shipped_captioner_is_not_carried_or_restored(tmp_path):
     (checkpoints / "in-training" / "captions" / "captioner-L1").mkdir(parents=True)
     shutil.copy(SCRIPT, checkpoints / "in_training.sh")
     (checkpoints / "in-training" / "captions" / "captioner-L1" / "checkpoint.pt").write_bytes(b"epoch 2")
+    (checkpoints / "in-training" / "captions" / "captioner-L1" / "run.json").write_text(_schedule_run("coco-epochs"))
     (checkpoints / "in-training" / "captions" / "house-captions-v1.json.gz").write_bytes(b"data")
     (checkpoints / "captioner-L1.pt").write_bytes(b"shipped")  # its training finished and was exported
+    (checkpoints / "captioner-L1.json").write_text(_schedule_manifest("coco-epochs"))
     assert _run(tmp_path, "restore").returncode == 0
     caps = tmp_path / "runs" / "captions"
     assert (caps / "house-captions-v1.json.gz").read_bytes() == b"data"
@@ -70,6 +72,34 @@ def test_a_shipped_captioner_is_not_carried_or_restored(tmp_path):
     kept = checkpoints / "in-training" / "captions"
     assert (kept / "captioner-L2" / "checkpoint.pt").read_bytes() == b"L2 in training"
     assert not (checkpoints / "in-training" / "captions" / "captioner-L1").exists()
+
+
+def _schedule_run(schedule: str) -> str:
+    return '{"args": {"layers": 3, "lr_schedule": "%s"}}' % schedule
+
+
+def _schedule_manifest(schedule: str) -> str:
+    return '{"format": "ex2-captioner", "training": {"lr_schedule": "%s"}}' % schedule
+
+
+def test_an_ablation_beside_an_export_of_another_schedule_keeps_travelling(tmp_path):
+    """captioner-L3.pt (scaled warm-up) is on this machine, and the 3-layer run in training is the
+    coco-epochs ablation: its state travels. The export of the run's own schedule, or an export
+    whose manifest cannot be read, decide as their schedules say (the unknown: carried)."""
+    checkpoints = tmp_path / "baselines" / "checkpoints"
+    checkpoints.mkdir(parents=True)
+    shutil.copy(SCRIPT, checkpoints / "in_training.sh")
+    run = tmp_path / "runs" / "captions" / "captioner-L3"
+    run.mkdir(parents=True)
+    (run / "checkpoint.pt").write_bytes(b"ablation, epoch 2")
+    (run / "run.json").write_text(_schedule_run("coco-epochs"))
+    (checkpoints / "captioner-L3.pt").write_bytes(b"the scaled-warm-up model")
+    kept = checkpoints / "in-training" / "captions" / "captioner-L3" / "checkpoint.pt"
+    for manifest, carried in ((_schedule_manifest("scaled-warmup"), True), ("not json", True),
+                              (_schedule_manifest("coco-epochs"), False)):
+        (checkpoints / "captioner-L3.json").write_text(manifest)
+        assert _run(tmp_path, "save", "captions").returncode == 0
+        assert kept.exists() == carried, manifest
 
 
 def test_save_takes_the_named_runs_only(tmp_path):

@@ -6,7 +6,8 @@
 # then resumes where it stopped. Files that the trainings recompute (the captioner's regions.pt)
 # are left out, and so is a finished backbone's training checkpoint (its backbone.pt is what
 # the later phases read), and so is a captioner whose export is shipped (captioner-L<N>: the
-# shipped baselines/checkpoints/captioner-L<N>.pt is its result), and so is a file over
+# baselines/checkpoints/captioner-L<N>.pt beside it is its result, when that export's manifest
+# names the run's --lr-schedule; an ablation under another schedule keeps travelling), and so is a file over
 # MAX_BYTES. A captioner's checkpoint over PACK_BYTES (in the middle of a phase it holds Adam's
 # moments, 540 MB for 6 layers) travels packed instead, and its training resumes from that
 # (baselines/captioners/training.py: pack_checkpoint). A finished policy training
@@ -25,13 +26,25 @@ PACK_BYTES=${PACK_BYTES:-100000000}
 # variant, 7 MB of PPO state each); finished and shipped: v3-ex2-rgbd,
 # v3-curiosity-rgbd, v3-curiosity-rgb, v3-curiosity-depth (ex2.pt, curiosity-<modality>.pt)
 read -ra RUNS <<< "${IN_TRAINING_RUNS:-captions v3-coverage-rgbd v3-ex2-novelty-rgbd}"
+exported() {  # exported RUN_DIR N: captioner-L<N>.pt is this run's export (same schedule as its manifest)
+  [ -f "baselines/checkpoints/captioner-L$2.pt" ] || return 1
+  python - "$1/run.json" "baselines/checkpoints/captioner-L$2.json" <<'PY'
+import json, sys
+try:
+    run = json.load(open(sys.argv[1]))["args"].get("lr_schedule")
+    shipped = json.load(open(sys.argv[2]))["training"].get("lr_schedule")
+except (OSError, ValueError, KeyError, TypeError, AttributeError):
+    sys.exit(1)  # unsure: carry the run
+sys.exit(0 if run == shipped else 1)
+PY
+}
 copy() {  # copy FROM TO: the folder's files, less what is recomputed or half-written
   mkdir -p "$2"
   (cd "$1" && find . -type f ! -name regions.pt ! -path '*.tmp*' ! -path '*/checkpoint.old/*' ! -path './tb/*' -print0) |
     while IFS= read -r -d '' f; do
       case "$f" in
         ./backbone/checkpoint.pt) [ -f "$1/backbone/backbone.pt" ] && continue ;;
-        ./captioner-L*/*) layers=${f#./captioner-L}; [ -f "baselines/checkpoints/captioner-L${layers%%/*}.pt" ] && continue ;;
+        ./captioner-L*/*) layers=${f#./captioner-L}; exported "$1/captioner-L${layers%%/*}" "${layers%%/*}" && continue ;;
       esac
       mkdir -p "$2/$(dirname "$f")"
       size=$(stat -c %s "$1/$f")
