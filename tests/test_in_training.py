@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -75,11 +76,11 @@ def test_a_shipped_captioner_is_not_carried_or_restored(tmp_path):
 
 
 def _schedule_run(schedule: str) -> str:
-    return '{"args": {"layers": 3, "lr_schedule": "%s"}}' % schedule
+    return json.dumps({"args": {"layers": 3, "lr_schedule": schedule}})
 
 
 def _schedule_manifest(schedule: str) -> str:
-    return '{"format": "ex2-captioner", "training": {"lr_schedule": "%s"}}' % schedule
+    return json.dumps({"format": "ex2-captioner", "training": {"lr_schedule": schedule}})
 
 
 def test_an_ablation_beside_an_export_of_another_schedule_keeps_travelling(tmp_path):

@@ -277,3 +277,38 @@ def test_navigation_only_records_still_read_and_refuse_table_two(tmp_path):
     assert "decisions" not in rec
     with pytest.raises(SpeechRecordError, match="rerun ex2-bench with --captioner"):
         check_captioned([rec], "run")
+
+
+def test_the_captions_figure_keeps_every_caption_clear_of_the_row_below(tmp_path, monkeypatch):
+    """The paper's Fig. 4 for captions of any length: each caption sits in a text row as tall as
+    its row's longest caption, so no caption's text overlaps a view or a title below it."""
+    import matplotlib.pyplot as plt
+
+    from ex2_gym.bench.report import CAPTION_LINE, _caption_lines, captioned_views_figure
+    from ex2_gym.scenes import load_scene
+    from ex2_gym.sim import Simulator
+
+    lines = _caption_lines("a bedroom with a bed " + "x" * 90 + " and a chair", {"bed", "chair"})
+    assert all(len(line.replace(r"$\underline{\mathrm{", "").replace("}}$", "")) <= CAPTION_LINE for line in lines)
+    assert r"$\underline{\mathrm{bed}}$" in lines[0] and len(lines) >= 4
+    records = []
+    for k, house in enumerate(["test/00", "test/01", "test/02", "test/03"]):
+        sim = Simulator(load_scene(house))
+        pose = list(sim.sample_start(np.random.default_rng(k)))
+        text = "a room with a table and a chair " * (12 if k == 0 else 1)  # one very long caption
+        records.append({"scene": house, "episode": f"{house}#00", "poses": [pose], "captioner": {
+            "spec": "my_captioner", "resolution": [64, 64]}, "decisions": [{"step": 1, "objects": 2, "text": text}]})
+    figures = []
+    monkeypatch.setattr(plt, "close", lambda fig=None: figures.append(fig))
+    captioned_views_figure(records, tmp_path / "captions.png", n=4)
+    (fig,) = figures
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    axes = fig.get_axes()
+    views = [ax for ax in axes if ax.images]
+    texts = [t for ax in axes if not ax.images for t in ax.texts]
+    assert len(views) == 4 and len(texts) == 4
+    below = [ax for ax in views if ax.get_position().y0 < views[0].get_position().y0]  # the second row
+    top_of_row_two = max(ax.title.get_window_extent(renderer).y1 for ax in below)
+    first_row_texts = texts[:3]
+    assert min(t.get_window_extent(renderer).y0 for t in first_row_texts) > top_of_row_two

@@ -360,19 +360,15 @@ def captioned_views_figure(records: list[dict[str, Any]], out: Path, n: int = 6,
         return None
     vectors = WordVectors.glove()
     nouns_of = extract_nouns([d["text"] for _, d in picks])
-    cols = min(3, len(picks))
-    rows_n = (len(picks) + cols - 1) // cols
-    fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 4.9 * rows_n), squeeze=False)
-    for ax in axes.ravel():
-        ax.axis("off")
-    for ax, (r, d), nouns in zip(axes.ravel(), picks, nouns_of):
+    panels = []  # per pick: the view, the boxes to draw, the caption's lines
+    for (r, d), nouns in zip(picks, nouns_of):
         w, h = r["captioner"]["resolution"]
         sim = Simulator(load(r["scene"]))
         x, y, yaw = r["poses"][d["step"] - 1]
         frame = Renderer(sim.scene, CameraConfig(w, h, sim.camera.hfov)).render(
             x, y, sim.navmap.floor_z + sim.agent.camera_height, yaw)
-        ax.imshow(frame.rgb)
         mentioned: set[str] = set()
+        boxes = []
         ids, counts = np.unique(frame.instance, return_counts=True)
         for iid, count in zip(ids, counts):
             cat = MPCAT40[int(sim.scene.instance_category[iid])] if iid else "void"
@@ -383,30 +379,59 @@ def captioned_views_figure(records: list[dict[str, Any]], out: Path, n: int = 6,
                 continue
             mentioned.update(nn for nn, sv in zip(sorted(nouns), sims) if sv >= 0.7)
             rr, cc = np.nonzero(frame.instance == iid)
-            ax.add_patch(Rectangle((cc.min() - 0.5, rr.min() - 0.5), cc.max() - cc.min() + 1, rr.max() - rr.min() + 1,
-                                   fill=False, lw=2, color="yellow"))
-            ax.text(cc.min(), rr.min() - 1, cat.replace("_", " "), color="yellow", fontsize=8, va="bottom")
-        words = []
-        for word in d["text"].split():
-            core = word.strip(",.").lower()
-            hit = core in mentioned or core.rstrip("s") in mentioned
-            words.append(r"$\underline{\mathrm{" + word.replace("$", "") + "}}$" if hit else word)
-        lines, line = [], ""
-        for word in words:
-            if len((line + " " + word).replace(r"$\underline{\mathrm{", "").replace("}}$", "")) > 38 and line:
-                lines.append(line)
-                line = word
-            else:
-                line = (line + " " + word).strip()
-        lines.append(line)
+            boxes.append((cc.min(), rr.min(), cc.max(), rr.max(), cat))
+        panels.append((r, d, frame.rgb, boxes, _caption_lines(d["text"], mentioned)))
+    cols = min(3, len(panels))
+    rows_n = (len(panels) + cols - 1) // cols
+    # each row of views gets a text row tall enough for its longest caption, so no caption
+    # runs into the titles of the row below, whatever its length
+    text_rows = [max(len(p[4]) for p in panels[i * cols:(i + 1) * cols]) for i in range(rows_n)]
+    heights = [h for n in text_rows for h in (4.0, 0.3 + 0.2 * n)]
+    fig = plt.figure(figsize=(4.2 * cols, sum(heights) + 0.6))
+    grid = fig.add_gridspec(2 * rows_n, cols, height_ratios=heights)
+    for k, (r, d, rgb, boxes, lines) in enumerate(panels):
+        ax = fig.add_subplot(grid[2 * (k // cols), k % cols])
+        ax.imshow(rgb)
+        for c0, r0, c1, r1, cat in boxes:
+            ax.add_patch(Rectangle((c0 - 0.5, r0 - 0.5), c1 - c0 + 1, r1 - r0 + 1, fill=False, lw=2, color="yellow"))
+            ax.text(c0, r0 - 1, cat.replace("_", " "), color="yellow", fontsize=8, va="bottom")
         ax.set_title(f"{r['episode']} step {d['step']}", fontsize=9)
-        ax.text(0.0, -0.04, "\n".join(lines), transform=ax.transAxes, va="top", fontsize=10)
+        ax.axis("off")
+        text_ax = fig.add_subplot(grid[2 * (k // cols) + 1, k % cols])
+        text_ax.axis("off")
+        text_ax.text(0.0, 1.0, "\n".join(lines), transform=text_ax.transAxes, va="top", fontsize=10)
     fig.suptitle(f"{picks[0][0]['captioner']['spec']}: captions at the speaker's decisions "
                  "(boxes: objects the caption names)")
     fig.tight_layout()
     fig.savefig(out, dpi=150)  # at 100 dpi matplotlib can drop an underline thinner than a pixel
     plt.close(fig)
     return out
+
+
+#: Characters per line of a caption under its view in the captions figure.
+CAPTION_LINE: Final[int] = 38
+
+
+def _caption_lines(text: str, mentioned: set[str]) -> list[str]:
+    """A caption wrapped to :data:`CAPTION_LINE` characters (a longer word is cut), its words that
+    name an object in view underlined (matplotlib mathtext)."""
+    words = []
+    for word in text.split():
+        chunks = [word[i:i + CAPTION_LINE] for i in range(0, len(word), CAPTION_LINE)]
+        for chunk in chunks:
+            core = chunk.strip(",.").lower()
+            hit = core in mentioned or core.rstrip("s") in mentioned
+            plain = chunk.replace("$", "")
+            words.append((r"$\underline{\mathrm{" + plain + "}}$" if hit else plain, len(plain)))
+    lines, line, width = [], "", 0
+    for word, n in words:
+        if line and width + 1 + n > CAPTION_LINE:
+            lines.append(line)
+            line, width = word, n
+        else:
+            line, width = (f"{line} {word}" if line else word), (width + 1 + n if line else n)
+    lines.append(line)
+    return lines
 
 
 def write_leaderboard(results_dir: Path = RESULTS_DIR, path: Path = LEADERBOARD) -> Path:
