@@ -8,15 +8,17 @@
 # the script is run again.
 #   WORKERS=2 SET=test-216 benchmark/make_board.sh
 #   ROWS="random spin" benchmark/make_board.sh    # only these rows (names as below)
+#   BATCH=8 ROWS=coverage benchmark/make_board.sh  # a policy's episodes in lockstep (same records)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SET=${SET:-test-216}
 WORKERS=${WORKERS:-2}
 ROWS=${ROWS:-}
+BATCH=${BATCH:-}
 row() {  # row NAME ex2-bench-arguments...
   local name=$1; shift
   if [ -n "$ROWS" ] && [[ " $ROWS " != *" $name "* ]]; then return 0; fi
-  ex2-bench "$@" --split "$SET" --workers "$WORKERS" --name "$name" --out "bench-runs/$name-$SET"
+  ex2-bench "$@" --split "$SET" --workers "$WORKERS" ${BATCH:+--batch "$BATCH"} --name "$name" --out "bench-runs/$name-$SET"
   ex2-bench submit "bench-runs/$name-$SET" -o "bench-runs/$name-$SET.ex2sub"
   ex2-bench score "bench-runs/$name-$SET.ex2sub" --workers "$WORKERS" --leaderboard
 }
