@@ -161,7 +161,7 @@ class FrontierAgent:
         self._t = 0
         self._previous: int | None = None
         self._turns: list[int] = []
-        self._blocked: list[np.ndarray] | None = None
+        self._blocked: dict[int, np.ndarray] | None = None  # per inflation radius, until the map changes
 
     # -- the map ------------------------------------------------------------------------------
     def _ensure(self, xs: np.ndarray, ys: np.ndarray) -> None:
@@ -234,10 +234,12 @@ class FrontierAgent:
         Obstacles are inflated by the body radius; when that leaves no frontier reachable (a
         doorway narrowed by the map's rounding), by one cell less, down to none."""
         if self._blocked is None:
-            self._blocked = [_blocked(self.grid, r) for r in range(self.radius_cells, -1, -1)]
+            self._blocked = {}
         i, j = self._cell(float(pose[0]), float(pose[1]))
-        for blocked in self._blocked:
-            path = _nearest_frontier(self.grid, blocked, i, j, 2)
+        for r in range(self.radius_cells, -1, -1):  # a smaller inflation only when needed
+            if r not in self._blocked:
+                self._blocked[r] = _blocked(self.grid, r)
+            path = _nearest_frontier(self.grid, self._blocked[r], i, j, 2)
             if len(path):
                 return path
         return path
