@@ -216,3 +216,55 @@ def test_shipped_sets_are_package_data():
         assert json.loads(text)["checksum"] == doc["checksum"] and doc["version"] == 2
     test, small = load_episode_set("test")[1], load_episode_set("test-216")[1]
     assert len(small) == 216 and set(small) <= set(test)
+
+
+def test_a_row_is_re_verified_against_its_results_with_or_without_claims(runs, tmp_path, capsys):
+    from ex2_gym.bench.submission import content_sha256, without_claims, write_submission
+
+    first = tmp_path / "first"
+    assert _score(runs, runs["nav"].with_suffix(".ex2sub"), first) == 0
+    row = first / "results.json"
+    doc, _ = read_submission(runs["nav"].with_suffix(".ex2sub"))
+    bare = tmp_path / "bare.ex2sub"  # the board's copy: actions only, the same content checksum
+    write_submission(without_claims(doc), bare)
+    assert content_sha256(read_submission(bare)[0]) == json.loads(row.read_text())["verification"]["content_sha256"]
+    capsys.readouterr()
+    assert _score(runs, bare, tmp_path / "again", "--against", str(row)) == 0
+    assert "verified:" in capsys.readouterr().out
+    other = copy.deepcopy(doc)  # one action changed: another submission, refused whatever it scores
+    other["episodes"][0]["actions"] = "1" + other["episodes"][0]["actions"][1:]
+    for e in other["episodes"]:
+        e.pop("claimed")
+    write_submission(other, tmp_path / "other.ex2sub")
+    assert _score(runs, tmp_path / "other.ex2sub", tmp_path / "other", "--against", str(row)) == 1
+    assert "content checksum" in capsys.readouterr().err
+
+
+def test_every_board_row_with_evidence_has_its_submission_and_replays_to_its_scores(tmp_path):
+    """``benchmark/submissions/<row>.ex2sub`` is each board row's evidence: its content checksum
+    is the one its results record, and replaying some of its episodes gives the row's scores."""
+    from pathlib import Path
+
+    from ex2_gym.bench.submission import content_sha256, write_submission
+
+    root = Path(__file__).resolve().parents[1]
+    evidenced = []
+    for f in sorted((root / "benchmark" / "results").glob("*.json")):
+        v = json.loads(f.read_text()).get("verification") or {}
+        sub = root / "benchmark" / "submissions" / f"{f.stem}.ex2sub"
+        if v.get("content_sha256") is None:  # published before the board kept its submissions
+            assert not sub.exists(), f"{sub} is there but {f.name} records no content checksum"
+            continue
+        doc, _ = read_submission(sub)
+        assert content_sha256(doc) == v["content_sha256"], f.name
+        assert all(set(e) <= {"id", "actions", "captions"} for e in doc["episodes"]), f"{sub}: claims left in"
+        evidenced.append(f.stem)
+    assert {"random-test-216", "bump-test-216", "frontier-test-216", "coverage-test-216"} <= set(evidenced)
+    doc, _ = read_submission(root / "benchmark" / "submissions" / "random-test-216.ex2sub")
+    doc["episodes"], doc["partial"] = doc["episodes"][:2], True  # two episodes keep the test short
+    write_submission(doc, tmp_path / "two.ex2sub")
+    assert bench(["score", str(tmp_path / "two.ex2sub"), "--out", str(tmp_path / "replay")]) == 0
+    replayed = json.loads((tmp_path / "replay" / "results.json").read_text())["per_episode"]
+    row = {p["episode"]: p for p in json.loads((root / "benchmark" / "results" / "random-test-216.json").read_text())
+           ["per_episode"]}
+    assert len(replayed) == 2 and all(p == row[p["episode"]] for p in replayed)

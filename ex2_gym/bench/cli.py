@@ -225,6 +225,7 @@ def main(argv: list[str] | None = None) -> int:
             return fail(str(exc))
     records = [read_record(record_path(out, ep.id)) for ep in episodes]
 
+    from ex2_gym.bench.html import write_run_report
     from ex2_gym.bench.report import PublishRefusedError, publish, run_markdown, score_records, trajectory_figure
     from ex2_gym.metrics.records import write_json
 
@@ -242,11 +243,12 @@ def main(argv: list[str] | None = None) -> int:
         from ex2_gym.bench.report import captioned_views_figure
 
         captioned_views_figure(records, out / "captions.png", load=spec.load_scene)
+    report = write_run_report(out, results, records, load=spec.load_scene)
     print(md)
-    print(f"\nwrote {out / 'results.json'}, {out / 'table.md'}, {out / 'trajectories.png'}")
+    print(f"\nwrote {out / 'results.json'}, {out / 'table.md'}, {out / 'trajectories.png'}, {report}")
     if args.leaderboard:
         try:
-            print(f"updated {publish(out / 'results.json', results, doc, len(all_episodes))}")
+            print(f"updated {publish(out / 'results.json', results, doc, len(all_episodes), report=report)}")
         except PublishRefusedError as exc:
             return fail(f"--leaderboard: {exc}; the published results are unchanged")
     return 0

@@ -343,8 +343,6 @@ def captioned_views_figure(records: list[dict[str, Any]], out: Path, n: int = 6,
     from ex2_gym.scenes import load_scene
     from ex2_gym.sim import CameraConfig, Simulator
     from ex2_gym.sim.renderer import Renderer
-    from ex2_gym.taxonomy import MPCAT40, SPEAKER_CATEGORIES
-
     load = load or load_scene
     picks = []
     by_house: dict[str, list[dict[str, Any]]] = {}
@@ -367,19 +365,7 @@ def captioned_views_figure(records: list[dict[str, Any]], out: Path, n: int = 6,
         x, y, yaw = r["poses"][d["step"] - 1]
         frame = Renderer(sim.scene, CameraConfig(w, h, sim.camera.hfov)).render(
             x, y, sim.navmap.floor_z + sim.agent.camera_height, yaw)
-        mentioned: set[str] = set()
-        boxes = []
-        ids, counts = np.unique(frame.instance, return_counts=True)
-        for iid, count in zip(ids, counts):
-            cat = MPCAT40[int(sim.scene.instance_category[iid])] if iid else "void"
-            if cat not in SPEAKER_CATEGORIES or count < 0.01 * frame.instance.size or not nouns:
-                continue
-            sims = vectors.similarity(sorted(nouns), [cat])[:, 0]
-            if sims.max() < 0.7:
-                continue
-            mentioned.update(nn for nn, sv in zip(sorted(nouns), sims) if sv >= 0.7)
-            rr, cc = np.nonzero(frame.instance == iid)
-            boxes.append((cc.min(), rr.min(), cc.max(), rr.max(), cat))
+        mentioned, boxes = mentioned_in_view(frame, sim.scene, set(nouns), vectors)
         panels.append((r, d, frame.rgb, boxes, _caption_lines(d["text"], mentioned)))
     cols = min(3, len(panels))
     rows_n = (len(panels) + cols - 1) // cols
@@ -406,6 +392,35 @@ def captioned_views_figure(records: list[dict[str, Any]], out: Path, n: int = 6,
     fig.savefig(out, dpi=150)  # at 100 dpi matplotlib can drop an underline thinner than a pixel
     plt.close(fig)
     return out
+
+
+#: A box around an object in a view: first column, first row, last column, last row, category.
+Box = tuple[int, int, int, int, str]
+
+
+def mentioned_in_view(frame: Any, scene: Any, nouns: set[str], vectors: Any) -> tuple[set[str], list[Box]]:
+    """The caption nouns that name a speaker-category object covering at least 1 % of ``frame``
+    (GloVe similarity ≥ 0.7, as Table II matches nouns, ``ex2_gym.metrics.captions``), and a box
+    ``(c0, r0, c1, r1, category)`` around each such object."""
+    from ex2_gym.taxonomy import MPCAT40, SPEAKER_CATEGORIES
+
+    mentioned: set[str] = set()
+    boxes: list[Box] = []
+    if not nouns:
+        return mentioned, boxes
+    ordered = sorted(nouns)
+    ids, counts = np.unique(frame.instance, return_counts=True)
+    for iid, count in zip(ids, counts):
+        cat = MPCAT40[int(scene.instance_category[iid])] if iid else "void"
+        if cat not in SPEAKER_CATEGORIES or count < 0.01 * frame.instance.size:
+            continue
+        sims = vectors.similarity(ordered, [cat])[:, 0]
+        if sims.max() < 0.7:
+            continue
+        mentioned.update(n for n, s in zip(ordered, sims) if s >= 0.7)
+        rr, cc = np.nonzero(frame.instance == iid)
+        boxes.append((int(cc.min()), int(rr.min()), int(cc.max()), int(rr.max()), cat))
+    return mentioned, boxes
 
 
 #: Characters per line of a caption under its view in the captions figure.
@@ -513,13 +528,19 @@ class PublishRefusedError(ValueError):
     """A result that may not go on the leaderboard, and why."""
 
 
-def publish(results_path: Path, results: dict[str, Any], doc: dict[str, Any], set_size: int) -> Path:
-    """Copy a results file into ``benchmark/results/`` and regenerate ``leaderboard.md``: only
-    complete runs of a shipped set (all its episodes, its own steps and checksum), never over a
-    published result with more episodes; raises :class:`PublishRefusedError` otherwise."""
+def publish(results_path: Path, results: dict[str, Any], doc: dict[str, Any], set_size: int,
+            submission: dict[str, Any] | None = None, report: Path | None = None) -> Path:
+    """Copy a results file into ``benchmark/results/`` and regenerate ``leaderboard.md`` and the
+    leaderboard page (``docs/board/index.html``): only complete runs of a shipped set (all its
+    episodes, its own steps and checksum), never over a published result with more episodes;
+    raises :class:`PublishRefusedError` otherwise. With the replayed ``submission``, its actions
+    and captions go to ``benchmark/submissions/<row>.ex2sub`` (the row's evidence, which anyone
+    replays); the run's ``report`` (``report.html``) goes to ``docs/board/reports/<row>.html``."""
     import shutil
 
     from ex2_gym.bench.episodes import SHIPPED_SETS, shipped_set
+    from ex2_gym.bench.html import write_board_page
+    from ex2_gym.bench.submission import without_claims, write_submission
 
     results_dir, board = leaderboard_paths()
     shipped = shipped_set(doc["name"])
@@ -533,7 +554,8 @@ def publish(results_path: Path, results: dict[str, Any], doc: dict[str, Any], se
         raise PublishRefusedError(f"the run covers {results['episodes']} of the {set_size} episodes of "
                                   f"{doc['name']!r}; only complete runs are published (run the whole set, or the "
                                   "smaller shipped set test-216)")
-    target = results_dir / f"{results['name']}-{doc['name']}.json"
+    stem = f"{results['name']}-{doc['name']}"
+    target = results_dir / f"{stem}.json"
     if target.exists():
         old = json.loads(target.read_text())
         if old.get("episodes", 0) > results["episodes"]:
@@ -541,4 +563,18 @@ def publish(results_path: Path, results: dict[str, Any], doc: dict[str, Any], se
                                       f"{results['episodes']}; rerun with at least as many episodes to replace it")
     results_dir.mkdir(parents=True, exist_ok=True)
     shutil.copy(results_path, target)
+    submissions, page = board_paths(board)
+    if submission is not None:
+        submissions.mkdir(parents=True, exist_ok=True)
+        write_submission(without_claims(submission), submissions / f"{stem}.ex2sub")
+    if report is not None and report.is_file():
+        (page.parent / "reports").mkdir(parents=True, exist_ok=True)
+        shutil.copy(report, page.parent / "reports" / f"{stem}.html")
+    write_board_page(results_dir, page, submissions)
     return write_leaderboard(results_dir, board)
+
+
+def board_paths(board: Path) -> tuple[Path, Path]:
+    """Beside ``leaderboard.md`` (the checkout's top folder): the board's submissions
+    (``benchmark/submissions/``) and its page (``docs/board/index.html``)."""
+    return board.parent / "benchmark" / "submissions", board.parent / "docs" / "board" / "index.html"

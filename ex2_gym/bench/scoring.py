@@ -96,14 +96,39 @@ def submit_main(argv: list[str]) -> int:
     return 0
 
 
+def row_disagreement(row: dict[str, Any], doc: dict[str, Any], replayed: dict[str, Any]) -> str | None:
+    """Why a replay does not re-verify a board row (``benchmark/results/*.json``), or None: the
+    submission must be the row's (its :func:`~ex2_gym.bench.submission.content_sha256`, or for a
+    row published before that was recorded, the file's SHA-256) and each replayed episode's
+    scores must equal the row's, exactly."""
+    from ex2_gym.bench.submission import content_sha256
+
+    v = row.get("verification") or {}
+    if v.get("content_sha256") is None:
+        return "the row records no content checksum of its submission (published before benchmark/submissions/)"
+    if v["content_sha256"] != content_sha256(doc):
+        return (f"the submission's content checksum {content_sha256(doc)[:12]} is not the row's "
+                f"{v['content_sha256'][:12]}")
+    theirs = {p["episode"]: p for p in row["per_episode"]}
+    for p in replayed["per_episode"]:
+        q = theirs.get(p["episode"])
+        if q != p:
+            field = next((k for k in p if q is not None and q.get(k) != p[k]), "episode")
+            return (f"episode {p['episode']}: {field} {p.get(field)!r} from the replay, "
+                    f"{None if q is None else q.get(field)!r} on the row")
+    return None
+
+
 def score_main(argv: list[str]) -> int:
     from ex2_gym.bench.episodes import EpisodeSetError, scene_root
+    from ex2_gym.bench.html import write_run_report
     from ex2_gym.bench.records import EpisodeRecordError, matches_episode, read_record, record_path
     from ex2_gym.bench.report import PublishRefusedError, publish, run_markdown, score_records, trajectory_figure
     from ex2_gym.bench.run import EpisodeFailedError, Replay, RunSpec, run_episodes
     from ex2_gym.bench.submission import (
         SubmissionError,
         check_submission,
+        content_sha256,
         describe_disagreement,
         first_disagreement,
         read_submission,
@@ -127,10 +152,22 @@ def score_main(argv: list[str]) -> int:
                         help="score a submission whose claims disagree with the replay from the replay, flagged, "
                              "instead of rejecting it")
     parser.add_argument("--leaderboard", action="store_true", help="publish to benchmark/results and leaderboard.md")
+    parser.add_argument("--against", type=Path, default=None, metavar="RESULTS.json",
+                        help="re-verify a board row: exit 0 only if this is the row's submission and its replay "
+                             "gives the row's per-episode scores (--against benchmark/results/random-test-216.json)")
     args = parser.parse_args(argv)
     if args.workers < 1 or args.batch < 1:
         return _fail(parser, f"--workers {args.workers} / --batch {args.batch}: expected at least 1")
     where = str(args.submission)
+    row = None
+    if args.against is not None:
+        try:
+            row = json.loads(args.against.read_text())
+            if not isinstance(row, dict) or not isinstance(row.get("per_episode"), list):
+                raise ValueError("no per_episode scores")
+        except (OSError, ValueError) as exc:
+            return _fail(parser, f"--against {str(args.against)!r}: not a board row's results file ({exc}); "
+                         "pass one of benchmark/results/*.json")
     try:
         from ex2_gym.device import resolve_device
 
@@ -219,7 +256,8 @@ def score_main(argv: list[str]) -> int:
                      "Pass --rescore to score it from the replay, flagged as re-scored")
     results = score_records(name, records, agent["track"])
     results["verification"] = {
-        "method": "replay", "submission_sha256": sha, "package": doc.get("package"),
+        "method": "replay", "submission_sha256": sha, "content_sha256": content_sha256(doc),
+        "package": doc.get("package"),
         "description": agent.get("description", ""), "partial": len(episodes) < len(set_episodes),
         "rescored": bool(disagreements), "disagreements": disagreements[:20],
         "disagreeing_episodes": len(disagreements)}
@@ -231,13 +269,21 @@ def score_main(argv: list[str]) -> int:
     md = run_markdown(results, records)
     (out / "table.md").write_text(md + "\n")
     trajectory_figure(records, out / "trajectories.png", load=spec.load_scene)
+    report = write_run_report(out, results, records, load=spec.load_scene)
     print(md)
     for d in disagreements[:3]:
         print(f"re-scored from the replay: {describe_disagreement(d['episode'], d)}", file=sys.stderr)
-    print(f"\nreplayed {len(episodes)} episodes; wrote {out / 'results.json'}, {out / 'table.md'}")
+    print(f"\nreplayed {len(episodes)} episodes; wrote {out / 'results.json'}, {out / 'table.md'}, {report}")
+    if row is not None:
+        problem = row_disagreement(row, doc, results)
+        if problem:
+            print(f"ex2-bench score: not verified against {args.against}: {problem}", file=sys.stderr)
+            return 1
+        print(f"verified: {where} is the submission of {args.against} and its replay of {len(episodes)} episodes "
+              "gives the row's scores")
     if args.leaderboard:
         try:
-            print(f"updated {publish(out / 'results.json', results, set_doc, len(set_episodes))}")
+            print(f"updated {publish(out / 'results.json', results, set_doc, len(set_episodes), doc, report)}")
         except PublishRefusedError as exc:
             return _fail(parser, f"--leaderboard: {exc}; the published results are unchanged")
     return 0

@@ -90,13 +90,30 @@ def pack(records: list[dict[str, Any]], set_doc: dict[str, Any], set_episodes: l
             "captioner": first.get("captioner"), "episodes": episodes}
 
 
+def content_sha256(doc: dict[str, Any]) -> str:
+    """SHA-256 of what a replay trusts and what its row declares: the submission less the
+    episodes' ``claimed`` (which the replay recomputes), as canonical JSON. Unlike the file's
+    checksum it is the same for the gzip and plain forms and with or without claims, so the
+    board's copy of a submission (:func:`without_claims`) is checked against the replayed one."""
+    kept = {k: v for k, v in doc.items() if k != "episodes"}
+    kept["episodes"] = [{k: v for k, v in e.items() if k != "claimed"} for e in doc["episodes"]]
+    return hashlib.sha256(json.dumps(kept, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def without_claims(doc: dict[str, Any]) -> dict[str, Any]:
+    """The submission with the actions and captions only (the board's copy in
+    ``benchmark/submissions/``); its :func:`content_sha256` is the original's."""
+    return {**doc, "episodes": [{k: v for k, v in e.items() if k != "claimed"} for e in doc["episodes"]]}
+
+
 def write_submission(doc: dict[str, Any], path: Path) -> None:
     """Write ``doc`` gzip-compressed, atomically (a file on disk is complete or absent)."""
     import os
 
     tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    with gzip.open(tmp, "wt", encoding="utf-8", compresslevel=6) as f:
-        f.write(json.dumps(doc, separators=(",", ":")))
+    data = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+    # no name and no time in the gzip header: the same submission gives the same bytes
+    tmp.write_bytes(gzip.compress(data, compresslevel=9, mtime=0))
     os.replace(tmp, path)
 
 

@@ -1,0 +1,266 @@
+"""Browsable pages of the benchmark: ``report.html`` in every run folder and the leaderboard page.
+
+Both are single files that work offline from ``file://``: no script, style sheet, font or
+image is fetched from anywhere (images are inlined as ``data:`` URIs, the page's script is
+inlined). They are rendered with Jinja2 from ``ex2_gym/bench/templates/``.
+
+``report.html`` (:func:`write_run_report`, written by ``ex2-bench`` and ``ex2-bench score``)
+holds the run's Table I row (``results.json``), how it moved
+(:func:`ex2_gym.metrics.navigation.motion`), its Table II rows when it was captioned, a
+sortable per-episode table, each episode's trajectory drawn on its house's top-down map, and,
+for a captioned run, the speaker's decisions of a few episodes as thumbnails with each caption's
+nouns that name an object in view highlighted, and the captioner's provenance.
+
+The leaderboard page (:func:`write_board_page`, ``docs/board/index.html``, written with
+``leaderboard.md`` by ``ex2-bench --leaderboard`` and ``ex2-bench score --leaderboard``) lists
+every results file of ``benchmark/results/``, with a filter by track and episode set, each row
+linking to the report of its replay (``docs/board/reports/<row>.html``) when one is there and to
+its committed submission (``benchmark/submissions/``), which anyone replays with one command.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+
+#: Episodes whose speaker decisions a captioned run's report shows as thumbnails.
+THUMBNAIL_EPISODES: Final[int] = 3
+#: Width of a decision's thumbnail in pixels (its height follows the captioner's aspect).
+THUMBNAIL_WIDTH: Final[int] = 112
+#: Most trajectory points kept per episode (every k-th pose, the last one always).
+TRAJECTORY_POINTS: Final[int] = 250
+#: Cell of the houses' top-down maps in the report, metres.
+MAP_CELL: Final[float] = 0.08
+#: Table I's columns: key in ``results["summary"]``, heading.
+HEADINGS: Final[dict[str, str]] = {
+    "area": "area seen (m²)", "objects": "objects seen (%)", "explore_surprisal": "exploration surprisal",
+    "novel_surprisal": "novel-view surprisal", "surprisal": "paper's surprisal"}
+#: Columns of the per-episode table: key in ``results["per_episode"]`` (or the motion), heading.
+EPISODE_COLUMNS: Final[tuple[tuple[str, str], ...]] = (
+    ("area", "area m²"), ("objects", "objects %"), ("explore_surprisal", "exploration"),
+    ("novel_surprisal", "novel-view"), ("surprisal", "paper's"), ("collisions", "collisions"),
+    ("forward", "forward %"))
+
+
+def _environment():  # type: ignore[no-untyped-def]
+    from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescape
+
+    env = Environment(loader=PackageLoader("ex2_gym", "bench/templates"), autoescape=select_autoescape(["html"]),
+                      undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+    env.filters["num"] = _num
+    return env
+
+
+def _num(v: float | None, digits: int = 2) -> str:
+    return "–" if v is None or not np.isfinite(v) else f"{v:.{digits}f}"
+
+
+def _data_uri(img: np.ndarray, photo: bool = False) -> str:
+    """A ``data:`` URI of an ``uint8 (H, W, 3)`` image: PNG for a map, JPEG for a rendered view."""
+    from PIL import Image
+
+    buf = io.BytesIO()
+    if photo:
+        Image.fromarray(img).save(buf, format="JPEG", quality=85)
+    else:
+        Image.fromarray(img).save(buf, format="PNG", optimize=True)
+    kind = "jpeg" if photo else "png"
+    return f"data:image/{kind};base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _house_maps(records: list[dict[str, Any]], load: Callable[[str], Any]) -> dict[str, dict[str, Any]]:
+    """Each house's top-down map (``ex2_gym.preview.topdown_semantic``) as a data URI and its extent."""
+    from ex2_gym.preview import topdown_semantic
+
+    maps = {}
+    for scene in dict.fromkeys(r["scene"] for r in records):
+        img, (x0, x1, y0, y1) = topdown_semantic(load(scene), cell=MAP_CELL)
+        maps[scene] = {"src": _data_uri(img), "extent": [round(float(v), 3) for v in (x0, x1, y0, y1)]}
+    return maps
+
+
+def _trajectory(record: dict[str, Any]) -> list[list[float]]:
+    """The start and the poses of an episode, thinned to at most :data:`TRAJECTORY_POINTS`, in cm."""
+    pts = [record["start"][:2]] + [p[:2] for p in record["poses"]]
+    k = max(1, -(-len(pts) // TRAJECTORY_POINTS))
+    kept = pts[::k] + ([pts[-1]] if (len(pts) - 1) % k else [])
+    return [[round(100 * x), round(100 * y)] for x, y in kept]
+
+
+def _caption_words(text: str, mentioned: set[str]) -> list[dict[str, Any]]:
+    return [{"text": w, "hit": w.strip(",.").lower() in mentioned or w.strip(",.").lower().rstrip("s") in mentioned}
+            for w in text.split()]
+
+
+def _decisions(records: list[dict[str, Any]], load: Callable[[str], Any]) -> list[dict[str, Any]]:
+    """The speaker's decisions of the first :data:`THUMBNAIL_EPISODES` captioned episodes (in
+    distinct houses where possible): each view re-rendered from the recorded pose, its caption
+    and the nouns that name something in it."""
+    from PIL import Image
+
+    from ex2_gym.bench.report import mentioned_in_view
+    from ex2_gym.metrics.language import WordVectors, extract_nouns
+    from ex2_gym.sim import CameraConfig, Simulator
+    from ex2_gym.sim.renderer import Renderer
+
+    captioned = [r for r in records if r.get("captioner") and any(d.get("text") for d in r.get("decisions", []))]
+    chosen: list[dict[str, Any]] = []
+    for r in captioned:  # distinct houses first
+        if len(chosen) < THUMBNAIL_EPISODES and r["scene"] not in {c["scene"] for c in chosen}:
+            chosen.append(r)
+    chosen += [r for r in captioned if r not in chosen][:THUMBNAIL_EPISODES - len(chosen)]
+    if not chosen:
+        return []
+    vectors = WordVectors.glove()
+    out = []
+    for r in chosen:
+        w, h = r["captioner"]["resolution"]
+        sim = Simulator(load(r["scene"]))
+        renderer = Renderer(sim.scene, CameraConfig(w, h, sim.camera.hfov))
+        spoken = [d for d in r["decisions"] if d.get("text", "").strip()]
+        nouns_of = extract_nouns([d["text"] for d in spoken])
+        items = []
+        for d, nouns in zip(spoken, nouns_of):
+            x, y, yaw = r["poses"][d["step"] - 1]
+            frame = renderer.render(x, y, sim.navmap.floor_z + sim.agent.camera_height, yaw)
+            mentioned, boxes = mentioned_in_view(frame, sim.scene, set(nouns), vectors)
+            thumb = Image.fromarray(frame.rgb).resize((THUMBNAIL_WIDTH, max(1, round(THUMBNAIL_WIDTH * h / w))),
+                                                      Image.Resampling.BILINEAR)
+            items.append({"step": d["step"], "src": _data_uri(np.asarray(thumb), photo=True),
+                          "words": _caption_words(d["text"], mentioned),
+                          "named": sorted({b[4].replace("_", " ") for b in boxes}), "objects": d.get("objects"),
+                          "depth": d.get("depth")})
+        out.append({"episode": r["episode"], "decisions": items})
+    return out
+
+
+def _script_json(data: Any) -> str:
+    """JSON safe inside a ``<script>`` element (no ``</script>`` can close it early)."""
+    return json.dumps(data, separators=(",", ":")).replace("<", "\\u003c")
+
+
+def _episode_rows(results: dict[str, Any], records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    from ex2_gym.metrics.navigation import motion
+
+    by_id = {r["episode"]: r for r in records}
+    rows = []
+    for p in results["per_episode"]:
+        r = by_id.get(p["episode"])
+        m = motion(r) if r is not None else {"forward": None, "collisions": None}
+        objects = p.get("objects")
+        rows.append({"episode": p["episode"], "scene": r["scene"] if r else "",
+                     "values": {"area": p.get("area"), "objects": None if objects is None else 100 * objects,
+                                "explore_surprisal": p.get("explore_surprisal"),
+                                "novel_surprisal": p.get("novel_surprisal"), "surprisal": p.get("surprisal"),
+                                "collisions": m["collisions"],
+                                "forward": None if m["forward"] is None else 100 * m["forward"]}})
+    return rows
+
+
+def _summary_cells(results: dict[str, Any]) -> list[dict[str, Any]]:
+    from ex2_gym.bench.report import MEASURES
+
+    cells = []
+    for key in MEASURES:
+        s = results["summary"].get(key)
+        scale = 100.0 if key == "objects" else 1.0
+        s = s or {}
+        cells.append({"key": key, "heading": HEADINGS[key], "mean": _scaled(s.get("mean"), scale),
+                      "ci95": _scaled(s.get("ci95"), scale), "n": s.get("n")})
+    return cells
+
+
+def _scaled(v: float | None, by: float = 100.0) -> float | None:
+    return None if v is None else by * v
+
+
+def _speech_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
+    from ex2_gym.bench.report import PAPER_LOQUACITY
+
+    speech = results.get("speech")
+    if not speech:
+        return []
+    rows = []
+    for key, m in speech["columns"].items():
+        cells = [{"mean": _scaled((m.get(k) or {}).get("mean")), "ci95": _scaled((m.get(k) or {}).get("ci95"))}
+                 for k in ("cov>1%", "cov>3%", "cov>5%", "cov>10%", "p>1%", "f1>1%", "div")]
+        rows.append({"speaker": key, "cells": cells, "loquacity": m["loquacity"],
+                     "paper_loquacity": PAPER_LOQUACITY.get(key)})
+    return rows
+
+
+def write_run_report(out: Path, results: dict[str, Any], records: list[dict[str, Any]],
+                     load: Callable[[str], Any] | None = None) -> Path:
+    """Write ``out/report.html``: the run of ``results.json`` and its ``records``, browsable
+    offline (module docstring); ``load`` loads a record's scene (default ``load_scene``)."""
+    from ex2_gym.bench.report import motion_line, provenance_lines, verification
+    from ex2_gym.scenes import load_scene
+
+    load = load or load_scene
+    episodes = _episode_rows(results, records)
+    data = {"maps": _house_maps(records, load),
+            "trajectories": {r["episode"]: {"scene": r["scene"], "points": _trajectory(r)} for r in records}}
+    html = _environment().get_template("report.html.j2").render(
+        results=results, verified=verification(results),
+        sha=(results.get("verification") or {}).get("submission_sha256"), summary=_summary_cells(results),
+        motion=motion_line(records), speech=_speech_rows(results), provenance=provenance_lines([results]),
+        captioner=(results.get("speech") or {}).get("captioner"), columns=EPISODE_COLUMNS, episodes=episodes,
+        decisions=_decisions(records, load), data=_script_json(data))
+    path = out / "report.html"
+    tmp = path.with_name("report.html.tmp")
+    tmp.write_text(html, encoding="utf-8")
+    tmp.replace(path)
+    return path
+
+
+def board_rows(results: list[dict[str, Any]], reports: Path, submissions: Path) -> list[dict[str, Any]]:
+    """One row per results file, ranked by area seen within each set and track, with the
+    relative links of its replay's report and its submission where those files exist."""
+    from ex2_gym.bench.report import verification
+
+    rows = []
+    for r in results:
+        stem = f"{r['name']}-{r['episode_set']['name']}"
+        s = r["summary"]
+        explore = s.get("explore_surprisal")
+        rows.append({
+            "name": r["name"], "stem": stem, "set": r["episode_set"]["name"], "track": r.get("track", "standard"),
+            "agent": r["agent"]["spec"], "options": json.dumps(r["agent"].get("options") or {}, sort_keys=True),
+            "episodes": r["episodes"], "verified": verification(r), "version": r.get("version", 1),
+            "area": s["area"],
+            "objects": {"mean": _scaled(s["objects"]["mean"]), "ci95": _scaled(s["objects"]["ci95"])},
+            "explore": explore, "surprisal": s["surprisal"],
+            "captioner": ((r.get("speech") or {}).get("captioner") or {}).get("spec"),
+            "sha": ((r.get("verification") or {}).get("submission_sha256") or "")[:12],
+            "report": f"reports/{stem}.html" if (reports / f"{stem}.html").is_file() else None,
+            "submission": f"{stem}.ex2sub" if (submissions / f"{stem}.ex2sub").is_file() else None})
+    rows.sort(key=lambda x: (x["set"], x["track"] != "standard", x["track"], -x["area"]["mean"]))
+    return rows
+
+
+def write_board_page(results_dir: Path, page: Path, submissions: Path) -> Path:
+    """Write the leaderboard page ``page`` (``docs/board/index.html``) from every results file
+    in ``results_dir``; its rows link to ``reports/<name>-<set>.html`` beside the page and to
+    the submissions in ``submissions`` (module docstring)."""
+    import os
+
+    results = [json.loads(f.read_text()) for f in sorted(results_dir.glob("*.json"))]
+    page.parent.mkdir(parents=True, exist_ok=True)
+    rows = board_rows(results, page.parent / "reports", submissions)
+    to_subs = Path(os.path.relpath(submissions, page.parent)).as_posix()
+    html = _environment().get_template("board.html.j2").render(
+        rows=rows, sets=sorted({r["set"] for r in rows}), tracks=sorted({r["track"] for r in rows}),
+        submissions=to_subs)
+    tmp = page.with_name(page.name + ".tmp")
+    tmp.write_text(html, encoding="utf-8")
+    tmp.replace(page)
+    return page
+
+
+__all__ = ["board_rows", "write_board_page", "write_run_report"]

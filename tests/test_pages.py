@@ -1,0 +1,168 @@
+"""The browsable pages: a run's ``report.html`` and the leaderboard page, opened in headless
+Chromium from ``file://`` (Debian's ``chromium`` and ``chromium-driver``, driven by Selenium;
+nothing is downloaded). Without a browser these tests skip, unless ``EX2_GYM_BROWSER_TESTS=1``
+(set by ``.ci/run``), which makes a missing browser a failure."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from ex2_gym.bench.cli import main as bench
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+DRIVER = shutil.which("chromedriver")
+REQUIRED = os.environ.get("EX2_GYM_BROWSER_TESTS") == "1"
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """A headless Chromium that keeps its console and network logs."""
+    if not (CHROMIUM and DRIVER):
+        if REQUIRED:
+            pytest.fail("EX2_GYM_BROWSER_TESTS=1 but Debian's chromium and chromium-driver are not installed "
+                        "(apt-get install chromium chromium-driver)")
+        pytest.skip("no chromium/chromedriver (apt-get install chromium chromium-driver)")
+    try:
+        from selenium import webdriver
+        from selenium.webdriver.chrome.service import Service
+    except ImportError:
+        if REQUIRED:
+            pytest.fail("EX2_GYM_BROWSER_TESTS=1 but selenium is not installed (pip install -e '.[dev]')")
+        pytest.skip("selenium is not installed")
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                 "--disable-dev-shm-usage", "--window-size=1300,1500"):
+        opts.add_argument(flag)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL", "performance": "ALL"})
+    driver = webdriver.Chrome(service=Service(DRIVER), options=opts)
+    yield driver
+    driver.quit()
+
+
+def _open(driver, path: Path) -> None:
+    driver.get_log("browser")
+    driver.get_log("performance")  # forget what earlier pages logged
+    driver.get(path.resolve().as_uri())
+
+
+def _check_offline_and_quiet(driver) -> None:
+    errors = [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+    assert not errors, errors
+    urls = []
+    for entry in driver.get_log("performance"):
+        msg = json.loads(entry["message"])["message"]
+        if msg["method"] == "Network.requestWillBeSent":
+            urls.append(msg["params"]["request"]["url"])
+    assert urls and all(u.startswith(("file://", "data:")) for u in urls), urls
+
+
+def _not_blank(driver) -> None:
+    from PIL import Image
+
+    img = Image.open(io.BytesIO(driver.get_screenshot_as_png())).convert("RGB")
+    assert len(img.getcolors(maxcolors=1 << 20) or range(1 << 20)) > 50
+
+
+def _column(driver, table: str, key: str) -> list[float | None]:
+    cells = driver.find_elements("css selector", f"#{table} tbody tr td[data-key='{key}']")
+    return [float(c.get_attribute("data-v")) if c.get_attribute("data-v") else None for c in cells]
+
+
+@pytest.fixture(scope="module")
+def mini_run(tmp_path_factory):
+    """The shipped mini set (4 episodes) with the oracle captioner, as the README's quickstart runs it."""
+    out = tmp_path_factory.mktemp("pages") / "mini"
+    assert bench(["--agent", "baselines.controls:bump", "--captioner", "baselines.captioners.oracle",
+                  "--split", "mini", "--out", str(out), "--batch", "4"]) == 0
+    return out
+
+
+def test_a_run_report_shows_results_json_sorts_and_draws(browser, mini_run):
+    results = json.loads((mini_run / "results.json").read_text())
+    _open(browser, mini_run / "report.html")
+    _check_offline_and_quiet(browser)
+    _not_blank(browser)
+    for key, s in results["summary"].items():  # Table I: every cell is the results file's mean
+        shown = _column(browser, "table-one", key)
+        assert shown == [pytest.approx(s["mean"] * (100 if key == "objects" else 1), abs=1e-9)]
+    per = results["per_episode"]
+    assert _column(browser, "episodes", "area") == pytest.approx([p["area"] for p in per])
+    assert _column(browser, "episodes", "explore_surprisal") == pytest.approx([p["explore_surprisal"] for p in per])
+    head = browser.find_elements("css selector", "#episodes thead th")
+    area = next(h for h in head if h.text.startswith("area"))
+    area.click()
+    assert _column(browser, "episodes", "area") == sorted((p["area"] for p in per), reverse=True)
+    area.click()
+    assert _column(browser, "episodes", "area") == sorted(p["area"] for p in per)
+    rows = browser.find_elements("css selector", "#episodes tbody tr")
+    rows[-1].click()  # its trajectory is drawn on its house's map
+    picked = browser.find_element("css selector", "#episodes tr.picked").get_attribute("data-episode")
+    assert picked == rows[-1].get_attribute("data-episode")
+    assert picked in browser.find_element("id", "map-title").text
+    assert len(browser.find_elements("css selector", "#map polyline")) == 1
+    assert len(browser.find_elements("css selector", "#map image")) == 1
+    # Table II and the speaker's decisions of a captioned run
+    assert len(browser.find_elements("css selector", "#table-two tbody tr")) == len(results["speech"]["columns"])
+    figures = browser.find_elements("css selector", ".thumbs figure")
+    assert figures and all(f.find_element("css selector", "img").get_attribute("naturalWidth") != "0"
+                           for f in figures)
+    assert browser.find_elements("css selector", ".thumbs .hit"), "the oracle names what is in view"
+    assert not [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]  # nor after the clicks
+
+
+def test_the_leaderboard_page_lists_every_row_filters_and_sorts(browser, tmp_path):
+    from selenium.webdriver.support.ui import Select
+
+    from ex2_gym.bench.html import write_board_page
+
+    results_dir = tmp_path / "results"  # the board's rows and one privileged row on another set
+    shutil.copytree(Path(__file__).resolve().parents[1] / "benchmark" / "results", results_dir)
+    extra = json.loads((results_dir / "random-test-216.json").read_text())
+    extra.update(name="peeker", track="privileged", episode_set={**extra["episode_set"], "name": "val"})
+    (results_dir / "peeker-val.json").write_text(json.dumps(extra))
+    files = sorted(results_dir.glob("*.json"))
+    page = write_board_page(results_dir, tmp_path / "board" / "index.html", tmp_path / "submissions")
+    _open(browser, page)
+    _check_offline_and_quiet(browser)
+    _not_blank(browser)
+    rows = browser.find_elements("css selector", "#board tbody tr")
+    assert {r.get_attribute("data-name") + "-" + r.get_attribute("data-set") for r in rows} == {f.stem for f in files}
+    for f in files:  # each row shows its results file's area
+        r = json.loads(f.read_text())
+        row = browser.find_element("css selector", f"#board tbody tr[data-name='{r['name']}']"
+                                                   f"[data-set='{r['episode_set']['name']}']")
+        cell = row.find_element("css selector", "td[data-key='area']")
+        assert float(cell.get_attribute("data-v")) == pytest.approx(r["summary"]["area"]["mean"])
+    Select(browser.find_element("id", "filter-track")).select_by_visible_text("privileged")
+    assert [r.get_attribute("data-name") for r in rows if r.is_displayed()] == ["peeker"]
+    Select(browser.find_element("id", "filter-track")).select_by_visible_text("all")
+    Select(browser.find_element("id", "filter-set")).select_by_visible_text("test-216")
+    assert len([r for r in rows if r.is_displayed()]) == len(files) - 1
+    head = next(h for h in browser.find_elements("css selector", "#board thead th") if h.text.startswith("area"))
+    head.click()
+    areas = _column(browser, "board", "area")
+    assert areas == sorted(areas, reverse=True)
+    head.click()
+    assert _column(browser, "board", "area") == sorted(areas)
+
+
+def test_the_committed_board_page_links_every_row_to_its_evidence():
+    """``docs/board/index.html`` is the page of ``benchmark/results/`` as committed; every
+    link on it resolves to a file of the checkout."""
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    page = root / "docs" / "board" / "index.html"
+    html = page.read_text()
+    for f in sorted((root / "benchmark" / "results").glob("*.json")):
+        assert f'data-name="{json.loads(f.read_text())["name"]}"' in html, f.name
+    for href in re.findall(r'href="([^"#]+)"', html):
+        assert (page.parent / href).resolve().is_file(), href
