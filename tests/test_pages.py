@@ -78,7 +78,7 @@ def _column(driver, table: str, key: str) -> list[float | None]:
 
 @pytest.fixture(scope="module")
 def mini_run(tmp_path_factory):
-    """The shipped mini set (4 episodes) with the oracle captioner, as the README's quickstart runs it."""
+    """The shipped mini set (4 episodes) with the oracle captioner, as the README and getting-started run it."""
     out = tmp_path_factory.mktemp("pages") / "mini"
     assert bench(["--agent", "baselines.controls:bump", "--captioner", "baselines.captioners.oracle",
                   "--split", "mini", "--out", str(out), "--batch", "4"]) == 0

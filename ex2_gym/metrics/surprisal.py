@@ -14,7 +14,7 @@ The navigation score of an episode is the paper's: the sum of surprisal over eac
 partial window is left out).
 
 Per-step reference surprisal rewards any change of view, so an agent that turns back and forth
-beside a high-contrast edge out-scores every explorer on it (README, "What each column
+beside a high-contrast edge out-scores every explorer on it (docs/benchmark.md, "What each column
 rewards"). *Novel-view surprisal* is the same score with each step counted only when it enters
 a pose not yet visited in the episode (:func:`novel_view_mask`: a 0.25 m cell of the floor and
 a 15° heading bin, the agent's step and turn): views an agent has already had earn nothing the
