@@ -67,6 +67,9 @@ class PolicyAgent:
                  resolution: tuple[int, int] | None = None, chunk: int | None = None, device: str = "cpu") -> None:
         from ex2_gym.device import resolve_device
 
+        if not isinstance(deterministic, bool):
+            raise ValueError(f"deterministic={deterministic!r}: expected true or false "
+                             "(--agent-option deterministic=true)")
         path = Path(checkpoint)
         self.device = resolve_device(device, "device=")
         meta = read_metadata(path)
@@ -157,6 +160,15 @@ class _Slot:
         self.previous: list[int] = []
 
 
+class _NoOptimizer:
+    """Stands in for stable-baselines3's Adam when a policy is built for inference only: SB3
+    builds an optimiser with every policy, and building Adam imports ``torch._dynamo`` (about
+    1.7 s a process) for state that acting never uses."""
+
+    def __init__(self, params: Any, lr: float = 0.0, **kwargs: Any) -> None:
+        del params, lr, kwargs
+
+
 def _load_weights_only(path: Path, meta: dict[str, Any], image_shape: tuple[int, ...]):  # type: ignore[no-untyped-def]
     """Rebuild a version-2 policy from its metadata and load its weights without unpickling code."""
     import torch
@@ -173,7 +185,7 @@ def _load_weights_only(path: Path, meta: dict[str, Any], image_shape: tuple[int,
         raise CheckpointError(f"{path}: SHA-256 {digest[:16]}... does not match its metadata's "
                               f"{str(meta.get('sha256'))[:16]}...; the weights were changed or belong to another "
                               "checkpoint: export them again with ex2-train --export")
-    kwargs = dict(policy_meta.get("kwargs") or {})
+    kwargs = {**(policy_meta.get("kwargs") or {}), "optimizer_class": _NoOptimizer}
     image = spaces.Box(0, 255, image_shape, np.uint8)
     try:
         if policy_meta["inputs"] == "image":

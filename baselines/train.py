@@ -7,7 +7,7 @@ Adam, learning rate 1e-4, rollouts of 128 steps, 3 epochs per rollout, parallel 
 Recipe v3 (the default): the penalty of Eq. 9 on the raw r_t, an exponential-moving reward
 scale, observation normalisation before φ, a warm-up on random steps (observation statistics,
 dynamics models, η on the paper's scale, reward scale:
-:meth:`~ex2_gym.curiosity.CuriosityVecEnv.warm_up`), and a policy that sees its last 5 actions
+:meth:`~baselines.curiosity_reward.CuriosityVecEnv.warm_up`), and a policy that sees its last 5 actions
 and the collision flag beside the image (:class:`~ex2_gym.wrappers.PolicyInputs`), so that the
 run length Eq. 9 penalises is part of what it observes. ``--recipe v2`` is the same with the
 last action only; ``--recipe v1`` is the first shipped one.
@@ -363,7 +363,8 @@ def train(args: Args) -> Path:
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    from ex2_gym.curiosity import Curiosity, CuriosityVecEnv
+    from baselines.curiosity_reward import CuriosityVecEnv
+    from ex2_gym.curiosity import Curiosity
     from ex2_gym.device import hold_freed_memory, resolve_device
     from ex2_gym.wrappers import MODALITIES, PAPER_STACK
 

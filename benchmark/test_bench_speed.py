@@ -59,3 +59,38 @@ def test_bench_seconds_per_episode_by_agent(benchmark, agent):
 
     benchmark.pedantic(run, rounds=3, warmup_rounds=1)
     benchmark.extra_info["seconds_per_episode"] = benchmark.stats.stats.median / N_AGENT_EPISODES
+
+
+def _fresh_process(code: str) -> None:
+    import subprocess
+    import sys
+
+    subprocess.run([sys.executable, "-c", code], check=True, env={**__import__("os").environ, "OMP_NUM_THREADS": "1"})
+
+
+@pytest.mark.parametrize("what", ["import", "load"])
+def test_bench_policy_agent_start_up(benchmark, what):
+    """Issue 31: a fresh process that imports the eX² agent's module (``import``) or also
+    builds the shipped policy for inference (``load``; no optimiser, so no ``torch._dynamo``)."""
+    code = "import baselines.ex2" if what == "import" else \
+        "from ex2_gym.agents import load_agent; load_agent('baselines.ex2')"
+    benchmark.pedantic(_fresh_process, args=(code,), rounds=3, warmup_rounds=1)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_bench_short_run_start_up(benchmark, tmp_path, workers):
+    """Issue 31: a one-episode, 40-step ``ex2-bench`` run as the CLI runs it (a fresh process);
+    one worker runs in-process since issue 31, two in spawned worker processes."""
+    import json
+
+    from ex2_gym.bench.episodes import draw_episode_set
+
+    split = tmp_path / "short.json"
+    split.write_text(json.dumps(draw_episode_set("short", "val", per_house=1, houses=1, seed=0, steps=40)))
+    runs = itertools.count()
+
+    def run() -> None:
+        _fresh_process("import sys; from ex2_gym.bench.cli import main; sys.exit(main(['--agent', 'baselines.random', "
+                       f"'--split', '{split}', '--workers', '{workers}', '--out', '{tmp_path}/run{next(runs)}']))")
+
+    benchmark.pedantic(run, rounds=3, warmup_rounds=1)

@@ -159,14 +159,15 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         self._speaker[list(speaker_category_indices(tuple(speaker_categories)))] = True
 
         h, w = self.camera.height, self.camera.width
-        all_spaces = {
+        all_spaces: dict[str, spaces.Box] = {
             "rgb": spaces.Box(0, 255, (h, w, 3), np.uint8),
             "depth": spaces.Box(0.0, 1.0, (h, w, 1), np.float32),
             "semantic": spaces.Box(0, NUM_CATEGORIES - 1, (h, w), np.int32),
             "instance": spaces.Box(0, np.iinfo(np.int32).max, (h, w), np.int32),
         }
-        self.observation_space = spaces.Dict({k: all_spaces[k] for k in self.sensors})
-        self.action_space = spaces.Discrete(len(Action))
+        # gymnasium's Dict and Discrete are typed with their element types, not as Env's spaces
+        self.observation_space = spaces.Dict({k: all_spaces[k] for k in self.sensors})  # type: ignore[assignment]
+        self.action_space = spaces.Discrete(len(Action))  # type: ignore[assignment]
         self._sims: dict[str, Simulator] = {}
         self.sim: Simulator | None = None
         self._steps = 0
@@ -200,7 +201,7 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
                 raise ValueError(f"start_pose={options['start_pose']!r}: expected finite (x, y, yaw), m and rad")
         else:
             pose = self.sim.sample_start(self.np_random)
-        self._new_area = self.sim.reset(pose)  # type: ignore[arg-type]
+        self._new_area = self.sim.reset(pose)
         self._steps = 0
         self._collision = False
         return self._observe()
@@ -219,7 +220,7 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         reward = float(self._new_area) if self.reward_type == "coverage" else 0.0
         return obs, reward, False, False, info
 
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
         if self.sim is None:

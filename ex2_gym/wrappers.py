@@ -119,7 +119,7 @@ class GrayDepth84(gym.ObservationWrapper[np.ndarray, int, dict[str, np.ndarray]]
                 "make the env with sensors=('rgb', 'depth')"
             )
         h, w = space["rgb"].shape[:2]
-        self._frame = GrayDepth(h, w, size, modality)
+        self._frame: GrayDepth = GrayDepth(h, w, size, modality)
         self.observation_space = spaces.Box(0, 255, (len(self._frame.channels), size, size), np.uint8)
 
     def observation(self, observation: dict[str, np.ndarray]) -> np.ndarray:
@@ -165,12 +165,14 @@ class PolicyInputs(gym.Wrapper[dict[str, np.ndarray], int, np.ndarray, int]):
     ``info["collision"]``."""
 
     def __init__(self, env: gym.Env[np.ndarray, int], history: int = 1) -> None:
-        super().__init__(env)
+        # gymnasium 1.x annotates Wrapper.__init__'s env and Wrapper.env with the wrapper's own
+        # observation type; the inner env here yields arrays, this wrapper Dicts
+        super().__init__(env)  # type: ignore[arg-type]
         if history < 1:
             raise ValueError(f"history={history!r}: expected at least 1 action")
         self.history = history
         self._actions: list[int] = []
-        self.observation_space = spaces.Dict({
+        self.observation_space = spaces.Dict({  # type: ignore[assignment]  # a Space of Dicts
             "image": env.observation_space,
             "state": spaces.Box(0.0, 1.0, (state_size(history),), np.float32),
         })
@@ -178,12 +180,14 @@ class PolicyInputs(gym.Wrapper[dict[str, np.ndarray], int, np.ndarray, int]):
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         self._actions = []
-        return {"image": obs, "state": policy_state(None, False, self.history)}, info
+        return {"image": obs,  # type: ignore[dict-item]  # an array (see __init__)
+                "state": policy_state(None, False, self.history)}, info
 
     def step(self, action: int) -> tuple[dict[str, np.ndarray], Any, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._actions = (self._actions + [int(action)])[-self.history:]
-        return ({"image": obs, "state": policy_state(self._actions, info.get("collision", False), self.history)},
+        return ({"image": obs,  # type: ignore[dict-item]  # an array (see __init__)
+                 "state": policy_state(self._actions, info.get("collision", False), self.history)},
                 reward, terminated, truncated, info)
 
 

@@ -261,8 +261,8 @@ def test_train_stopped_by_sigterm_saves_after_its_rollout_and_resumes(tmp_path, 
 
     import torch
 
+    from baselines.curiosity_reward import CuriosityVecEnv
     from baselines.train import main
-    from ex2_gym.curiosity import CuriosityVecEnv
 
     out = tmp_path / "run"
     common = ["--agent", "ex2", "--n-envs", "2", "--n-steps", "64", "--warmup-steps", "0",
@@ -461,7 +461,11 @@ def test_leaderboard_takes_only_complete_runs_of_shipped_sets(tmp_path, monkeypa
     assert not board.exists()
 
 
-def test_bad_cli_inputs_are_one_line_errors(tmp_path):
+def test_bad_cli_inputs_are_one_line_errors(tmp_path, monkeypatch, capsys):
+    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.metrics.cli import main as score_captions
+    from ex2_gym.preview import main as preview
+
     pkg = tmp_path / "badpkg"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
@@ -474,34 +478,39 @@ def test_bad_cli_inputs_are_one_line_errors(tmp_path):
     (tmp_path / "afile").write_text("x")
     (tmp_path / "corrupt").mkdir()
     (tmp_path / "corrupt" / "run.json").write_text("{bad")
-    import os
-
-    env = os.environ | {"PYTHONPATH": str(tmp_path)}
+    monkeypatch.syspath_prepend(str(tmp_path))  # spawned workers get the same sys.path
     cases = [
         (["--agent", "baselines.random", "--out", str(tmp_path / "afile")], "is a file; pass a folder"),
+        (["--agent", "baselines.random", "--out", ""], "name the run's own folder"),
+        (["--agent", "baselines.random", "--ray-address", "127.0.0.1:1", "--out", str(tmp_path / "o")],
+         "does nothing without --backend ray"),
         (["--agent", "badpkg.synerr", "--out", str(tmp_path / "o")], "synerr.py:1: syntax error"),
         (["--agent", "badpkg.raises", "--out", str(tmp_path / "o")], "raised RuntimeError: boom in factory (at "),
         (["--agent", "baselines.random", "--agent-option", "speed=3", "--out", str(tmp_path / "o")],
          "bad --agent-option {'speed': 3}"),
+        (["--agent", "baselines.ex2", "--agent-option", "deterministic=maybe", "--episodes", "1",
+          "--out", str(tmp_path / "d")], "deterministic='maybe': expected true or false"),
         (["--agent", "baselines.random", "--out", str(tmp_path / "corrupt")], "corrupt run metadata"),
         (["--agent", "baselines.random", "--device", "gpu0", "--out", str(tmp_path / "o")],
          "--device 'gpu0': expected auto, cpu, cuda or cuda:N"),
-        (["--agent", "badpkg.in_workers", "--episodes", "1", "--out", str(tmp_path / "w")],
+        (["--agent", "badpkg.in_workers", "--episodes", "2", "--workers", "2", "--batch", "1",
+          "--out", str(tmp_path / "w")],
          "a worker could not start: AgentLoadError: --agent 'badpkg.in_workers': make_agent(**{}) raised "
          "RuntimeError: only in workers"),
     ]
     for args, message in cases:
-        res = subprocess.run([sys.executable, "-m", "ex2_gym.bench.cli", "--split", "mini", *args],
-                             capture_output=True, text=True, timeout=600, env=env)
-        assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, (args, res.stderr)
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as stop:
+            bench(["--split", "mini", *args])
+        err = capsys.readouterr().err
+        assert stop.value.code == 2 and message in err and "Traceback" not in err, (args, err)
     assert (tmp_path / "afile").read_text() == "x"
-    res = subprocess.run([sys.executable, "-m", "ex2_gym.metrics.cli", str(tmp_path)], capture_output=True, text=True,
-                         timeout=600)
-    assert res.returncode == 2 and "is a folder" in res.stderr
-    res = subprocess.run([sys.executable, "-m", "ex2_gym.preview", "test/00", "-o", str(tmp_path), "--size", "16"],
-                         capture_output=True, text=True, timeout=600)
-    assert res.returncode == 0 and (tmp_path / "preview-test-00.png").is_file()
-    assert f"wrote {tmp_path / 'preview-test-00.png'}" in res.stdout
+    with pytest.raises(SystemExit) as stop:
+        score_captions([str(tmp_path)])
+    assert stop.value.code == 2 and "is a folder" in capsys.readouterr().err
+    assert preview(["test/00", "-o", str(tmp_path), "--size", "16"]) in (0, None)
+    assert (tmp_path / "preview-test-00.png").is_file()
+    assert f"wrote {tmp_path / 'preview-test-00.png'}" in capsys.readouterr().out
 
 
 def test_a_runaway_caption_is_refused():

@@ -92,7 +92,7 @@ def _curious_venv(use_penalty: bool):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     import ex2_gym  # noqa: F401
-    from ex2_gym.curiosity import CuriosityVecEnv
+    from baselines.curiosity_reward import CuriosityVecEnv
     from ex2_gym.wrappers import paper_preprocessing
 
     def make():
@@ -139,7 +139,7 @@ def test_observation_statistics_normalise_what_phi_reads():
 
 
 def test_ema_normaliser_forgets_the_first_rollouts():
-    from ex2_gym.curiosity import ReturnNormaliser
+    from baselines.curiosity_reward import ReturnNormaliser
 
     ema, running = ReturnNormaliser("ema", decay=0.99), ReturnNormaliser("running")
     for _ in range(200):
@@ -198,7 +198,7 @@ def test_novelty_bonus_variant_decays_with_visits_and_restarts_each_episode():
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     import ex2_gym  # noqa: F401
-    from ex2_gym.curiosity import CuriosityVecEnv
+    from baselines.curiosity_reward import CuriosityVecEnv
     from ex2_gym.wrappers import paper_preprocessing
 
     def make():
@@ -219,3 +219,15 @@ def test_novelty_bonus_variant_decays_with_visits_and_restarts_each_episode():
         bonus = (r[0] - info[0]["surprisal"] / venv.normaliser.std) * venv.normaliser.std
         assert bonus == pytest.approx(0.02 / np.sqrt(visit), rel=1e-3), (t, bonus)
     assert CuriosityConfig().novelty_bonus == 0.0  # the paper's agents have none
+
+
+def test_the_reference_scorer_loads_without_the_trainer():
+    """Scoring a run needs the frozen networks only: building the reference surprisal model
+    must not import stable-baselines3 (the PPO glue lives in ``baselines.curiosity_reward``)."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom ex2_gym.metrics.surprisal import ReferenceSurprisal\nReferenceSurprisal()\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('stable_baselines3', 'baselines')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

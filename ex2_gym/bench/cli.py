@@ -23,19 +23,26 @@ import os
 import re
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ex2_gym.bench.episodes import Episode
 
 #: Names that may become file names: row names, episode-set names.
 SAFE_NAME = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9._+-]*")
 
 
 def parse_options(pairs: list[str], flag: str = "--agent-option") -> dict[str, Any]:
-    """``KEY=VALUE`` pairs of an option flag as a dict (values read as JSON when they parse)."""
+    """``KEY=VALUE`` pairs of an option flag as a dict: values read as JSON when they parse
+    (``true`` / ``false`` in any case as booleans), else kept as strings."""
     out: dict[str, Any] = {}
     for pair in pairs:
         key, sep, value = pair.partition("=")
         if not sep or not key:
             raise ValueError(f"{flag} {pair!r}: expected KEY=VALUE, e.g. modality=rgb")
+        if value.lower() in ("true", "false"):
+            out[key] = value.lower() == "true"
+            continue
         try:
             out[key] = json.loads(value)
         except json.JSONDecodeError:
@@ -43,7 +50,7 @@ def parse_options(pairs: list[str], flag: str = "--agent-option") -> dict[str, A
     return out
 
 
-def round_robin(episodes: list) -> list:  # type: ignore[type-arg]
+def round_robin(episodes: list[Episode]) -> list[Episode]:
     """Episodes ordered #00 of every house, then #01 of every house, ... (stable)."""
     rank: dict[str, int] = {}
     keyed = []
@@ -69,6 +76,16 @@ def output_folder_problem(out: Path) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``ex2-bench`` (and its subcommands); Ctrl-C ends it with one line and exit code 130."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("ex2-bench: interrupted; the episode records written so far are kept, and the same command "
+              "resumes from them", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] in ("submit", "score"):
         from ex2_gym.bench import scoring
@@ -128,6 +145,12 @@ def main(argv: list[str] | None = None) -> int:
         return fail(f"--workers {args.workers}: expected at least 1")
     if args.batch < 1:
         return fail(f"--batch {args.batch}: expected at least 1")
+    if args.ray_address and args.backend != "ray":
+        return fail(f"--ray-address {args.ray_address!r} does nothing without --backend ray; add it, or drop "
+                    "--ray-address to run in local processes")
+    if str(args.out) in ("", "."):
+        return fail(f"--out {str(args.out)!r}: name the run's own folder (an empty value, e.g. an unset variable, "
+                    "would write the run into the current folder)")
     if args.speaker_period < 1:
         return fail(f"--speaker-period {args.speaker_period}: expected a positive number of steps")
     if args.episodes is not None and args.episodes < 1:

@@ -249,6 +249,7 @@ def check_episode_set(doc: Any, where: str) -> list[Episode]:
     if expected is None or expected != doc.get("checksum"):
         raise EpisodeSetError(f"{where}: checksum mismatch: the set was edited; restore the file "
                               "or draw a new set with a new name")
+    assert isinstance(eps, list)  # the checksum above needs the list
     try:
         episodes = [Episode(str(e["id"]), str(e["scene"]), tuple(float(v) for v in e["start"]),  # type: ignore[arg-type]
                             int(e["seed"])) for e in eps]

@@ -344,7 +344,7 @@ def captioned_views_figure(records: list[dict[str, Any]], out: Path, n: int = 6,
     from ex2_gym.sim import CameraConfig, Simulator
     from ex2_gym.sim.renderer import Renderer
     load = load or load_scene
-    picks = []
+    picks: list[tuple[dict[str, Any], dict[str, Any]]] = []
     by_house: dict[str, list[dict[str, Any]]] = {}
     for r in records:
         by_house.setdefault(r["scene"], []).append(r)

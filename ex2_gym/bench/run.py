@@ -290,8 +290,8 @@ def run_batch(episodes: list[Episode], out: Path | None) -> list[dict[str, Any]]
     if batched:
         agents[0].reset_batch([e.seed for e in episodes])
     elif replay is None:
-        for agent, e in zip(agents, episodes):
-            agent.reset(e.seed)
+        for agent, episode in zip(agents, episodes):
+            agent.reset(episode.seed)
     for t in range(spec.steps):
         if replay is not None:
             acts = [int(replay.actions[e.id][t]) for e in episodes]
@@ -367,6 +367,9 @@ def run_episodes(spec: RunSpec, episodes: list[Episode], out: Path, workers: int
         return
     if backend != "process":
         raise ValueError(f"backend={backend!r}: expected 'process' or 'ray'")
+    if workers == 1:
+        yield from run_episodes_here(spec, episodes, out, batch)
+        return
     from concurrent.futures import as_completed
     from concurrent.futures.process import BrokenProcessPool
 
@@ -385,11 +388,7 @@ def run_episodes(spec: RunSpec, episodes: list[Episode], out: Path, workers: int
                     "or the captioner failed, or it ran out of memory); run one episode with --workers 1 to see "
                     "the cause") from None
             except Exception as exc:  # the first failing batch stops the run; finished records stay
-                ids = ", ".join(e.id for e in jobs[fut])
-                raise EpisodeFailedError(
-                    f"episode(s) {ids} failed with agent {spec.agent!r}: {type(exc).__name__}: {exc}. "
-                    f"The records already written in {out} are kept; fix the cause and rerun the same command "
-                    "to resume") from None
+                raise _failed(spec, jobs[fut], out, exc) from None
             yield from summaries
         finished = True
     finally:
@@ -400,6 +399,47 @@ def run_episodes(spec: RunSpec, episodes: list[Episode], out: Path, workers: int
             pool.shutdown(wait=False, cancel_futures=True)
             for proc in procs:
                 proc.terminate()
+
+
+def _cause(exc: BaseException) -> str:
+    if isinstance(exc, SystemExit):
+        return f"it called sys.exit({exc.code!r})"
+    return f"{type(exc).__name__}: {exc}"
+
+
+def _failed(spec: RunSpec, batch: list[Episode], out: Path, exc: BaseException) -> EpisodeFailedError:
+    ids = ", ".join(e.id for e in batch)
+    return EpisodeFailedError(
+        f"episode(s) {ids} failed with agent {spec.agent!r}: {_cause(exc)}. "
+        f"The records already written in {out} are kept; fix the cause and rerun the same command to resume")
+
+
+def run_episodes_here(spec: RunSpec, episodes: list[Episode], out: Path, batch: int = 8) -> Iterator[dict[str, Any]]:
+    """Run ``episodes`` in this process, ``batch`` in lockstep (one worker without a process,
+    as stable-baselines3's ``DummyVecEnv`` steps its envs in the caller): the same records as a
+    worker process writes, without its start-up (imports, agent and reference model built
+    again). Torch runs on one thread meanwhile, as in a worker; the caller's setting and
+    worker state are restored afterwards."""
+    import torch
+
+    threads, kept = torch.get_num_threads(), dict(_worker)
+    _worker.clear()
+    try:
+        try:
+            _start_worker(spec)
+        except (Exception, SystemExit) as exc:  # an agent's sys.exit is its failure, not the bench's exit
+            raise EpisodeFailedError(f"agent {spec.agent!r} could not start: {_cause(exc)}. Nothing "
+                                     f"was run; fix the cause and rerun the same command") from None
+        for b in batches(episodes, batch):
+            try:
+                summaries = run_batch(b, out)
+            except (Exception, SystemExit) as exc:  # the first failing batch stops the run; finished records stay
+                raise _failed(spec, b, out, exc) from None
+            yield from summaries
+    finally:
+        _worker.clear()
+        _worker.update(kept)
+        torch.set_num_threads(threads)
 
 
 def run_episodes_ray(spec: RunSpec, episodes: list[Episode], out: Path, workers: int = 1, batch: int = 8,
@@ -435,7 +475,7 @@ def run_episodes_ray(spec: RunSpec, episodes: list[Episode], out: Path, workers:
         def run(self, batch: list[Episode]) -> list[dict[str, Any]]:
             return run_batch(batch, None)
 
-    actors = [_Worker.remote(spec) for _ in range(workers)]
+    actors = [_Worker.remote(spec) for _ in range(workers)]  # type: ignore[attr-defined]  # a Ray actor class
     todo = batches(episodes, batch)
     running: dict[Any, tuple[Any, list[Episode]]] = {}
     try:

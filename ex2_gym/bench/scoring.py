@@ -158,6 +158,9 @@ def score_main(argv: list[str]) -> int:
     args = parser.parse_args(argv)
     if args.workers < 1 or args.batch < 1:
         return _fail(parser, f"--workers {args.workers} / --batch {args.batch}: expected at least 1")
+    if args.ray_address and args.backend != "ray":
+        return _fail(parser, f"--ray-address {args.ray_address!r} does nothing without --backend ray; add it, or "
+                     "drop --ray-address to replay in local processes")
     where = str(args.submission)
     row = None
     if args.against is not None:

@@ -147,7 +147,10 @@ def check_submission(doc: Any, where: str, set_doc: dict[str, Any], set_episodes
         raise SubmissionError(f"{where}: submission format version {version} is newer than this ex2-gym reads "
                               f"({SUBMISSION_VERSION}); upgrade ex2-gym to score it")
     agent = doc.get("agent")
-    got_name = agent.get("name") if isinstance(agent, dict) else None
+    if not isinstance(agent, dict):
+        raise SubmissionError(f"{where}: field 'agent' is {agent!r}; expected an object with 'name', 'spec', "
+                              "'options' and 'track'")
+    got_name = agent.get("name")
     if not isinstance(got_name, str) or not SAFE_NAME.fullmatch(got_name):
         raise SubmissionError(f"{where}: field 'agent.name' is {got_name!r}; use letters, digits, '.', '_', '-' "
                               "and '+' only (it names files)")

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections import Counter, defaultdict
 from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 N_MAX = 4
 SIGMA = 6.0
@@ -64,7 +65,7 @@ class CiderD:
                 length += tf
         return vec, [math.sqrt(x) for x in norm], length
 
-    def _sim(self, hyp: tuple, ref: tuple) -> float:  # type: ignore[type-arg]
+    def _sim(self, hyp: tuple[Any, ...], ref: tuple[Any, ...]) -> float:
         (vh, nh, lh), (vr, nr, lr) = hyp, ref
         penalty = math.exp(-((lh - lr) ** 2) / (2.0 * self.sigma ** 2))
         total = 0.0

@@ -117,7 +117,7 @@ def _load_scene(name: str, format: str | None, options: tuple[tuple[str, object]
     if _is_path(name):
         from ex2_gym.scenes.loaders import LoadOptions, load_dataset_scene
 
-        return load_dataset_scene(name, format, LoadOptions(**dict(options)))[0]
+        return load_dataset_scene(name, format, LoadOptions(**dict(options)))[0]  # type: ignore[arg-type]
     path = _cache_path(name)
     if path.exists():
         return Scene.load(path)

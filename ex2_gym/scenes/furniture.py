@@ -53,7 +53,7 @@ class Ctx:
         """A colour from ``colours`` with a per-instance variation of hue, saturation, value."""
         base = colours if isinstance(colours[0], float) else colours[
             int(self.rng.integers(len(colours)))]
-        h, s, v = colorsys.rgb_to_hsv(*base)  # type: ignore[arg-type]
+        h, s, v = colorsys.rgb_to_hsv(*base)
         d = self.rng.uniform(-amount, amount, 3)
         return colorsys.hsv_to_rgb((h + d[0] * 0.3) % 1.0, min(max(s + d[1], 0.0), 1.0),
                                    min(max(v + d[2], 0.0), 1.0))
@@ -62,7 +62,7 @@ class Ctx:
         return self.mesh.material(rgb, pattern)
 
 
-Model = Callable[[Ctx, Frame, float, float, float], None]
+Model = Callable[..., object]
 
 
 # -- seating and tables --------------------------------------------------------------------

@@ -170,8 +170,7 @@ def _doors(rng: np.random.Generator, rooms: list[Rect], types: list[str]) -> lis
             if sh and sh[3] - sh[2] >= 1.35:
                 edges.append((i, j, sh))
     # Random spanning tree (Kruskal on shuffled edges; bathrooms last so they stay leaves).
-    order = rng.permutation(len(edges))
-    order = sorted(order, key=lambda e: "bathroom" in (types[edges[e][0]], types[edges[e][1]]))
+    order = sorted(rng.permutation(len(edges)), key=lambda e: "bathroom" in (types[edges[e][0]], types[edges[e][1]]))
     parent = list(range(len(rooms)))
 
     def find(a: int) -> int:
@@ -287,7 +286,7 @@ class RoomPlan:
 class Item:
     """A furniture item of a room type: its model, where it goes and how big it is."""
 
-    model: Callable[..., None]
+    model: Callable[..., object]
     place: str  # "wall", "free", "corner", "mount"
     w: tuple[float, float]
     d: tuple[float, float]
@@ -296,7 +295,7 @@ class Item:
     count: tuple[int, int] = (1, 1)
 
 
-def _I(model: Callable[..., None], place: str, w: tuple[float, float], d: tuple[float, float],
+def _I(model: Callable[..., object], place: str, w: tuple[float, float], d: tuple[float, float],
        h: tuple[float, float], p: float = 1.0, count: tuple[int, int] = (1, 1)) -> Item:
     return Item(model, place, w, d, h, p, count)
 

@@ -108,7 +108,7 @@ class NavigableMap:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return tuple(self.free.shape)  # type: ignore[return-value]
+        return tuple(self.free.shape)
 
     def clearance(self) -> np.ndarray:
         """Distance in metres from each cell centre to the nearest blocked cell (float32)."""

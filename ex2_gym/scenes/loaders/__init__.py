@@ -125,13 +125,13 @@ def detect_format(spec: str | os.PathLike[str], format: str | None = None) -> tu
     if path.is_file() and path.name.endswith(".semantic.txt"):
         return "hm3d", path.with_name(path.name[: -len(".txt")] + ".glb"), None
     if path.is_file():
-        fmt = format or _format_of_file(path)
-        if fmt is None:
+        kind = format or _format_of_file(path)
+        if kind is None:
             raise SceneLoadError(f"{path}: unrecognised scene file; expected one of the formats "
                                  f"{', '.join(FORMATS)} (see ex2_gym.scenes.loaders) or pass format=")
-        if fmt == "matterport" and path.parent.name != "house_segmentations" and format is None:
+        if kind == "matterport" and path.parent.name != "house_segmentations" and format is None:
             raise SceneLoadError(f"{path}: pass format='matterport' for a house PLY outside house_segmentations/")
-        return fmt, path, index
+        return kind, path, index
     found = [(f, p) for f, p in _main_files(path) if format in (None, f)]
     if len(found) == 1:
         return found[0][0], found[0][1], None
@@ -189,9 +189,9 @@ def find_scenes(root: str | os.PathLike[str], format: str | None = None) -> list
                 out.append(os.fspath(p))
         for name in sorted(_files):
             p = Path(folder) / name
-            fmt = _format_of_file(p)
-            if fmt in ("obj", "gltf", "procthor") and format == fmt:
-                out.extend(find_scenes(p, fmt))
+            kind = _format_of_file(p)
+            if kind in ("obj", "gltf", "procthor") and format == kind:
+                out.extend(find_scenes(p, kind))
     return out
 
 

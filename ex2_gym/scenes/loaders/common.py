@@ -105,7 +105,7 @@ def triangulate_polygons(polygons: Sequence[np.ndarray] | np.ndarray) -> tuple[n
     else:
         lengths = np.fromiter((len(p) for p in polygons), dtype=np.int64, count=len(polygons))
         groups = {int(k): np.flatnonzero(lengths == k) for k in np.unique(lengths)}
-        arr = {k: np.stack([polygons[i] for i in idx]) if len(idx) else np.zeros((0, k), np.int64)
+        arr = {k: np.stack([polygons[int(i)] for i in idx]) if len(idx) else np.zeros((0, k), np.int64)
                for k, idx in groups.items()}
     tris, src = [], []
     for k, idx in groups.items():

@@ -218,7 +218,7 @@ def _triangulate(poly: np.ndarray) -> np.ndarray:
         else:
             break  # degenerate rest (collinear points)
     if len(idx) == 3:
-        tris.append(tuple(idx))
+        tris.append((idx[0], idx[1], idx[2]))
     return np.asarray(tris, dtype=np.int64).reshape(-1, 3)
 
 

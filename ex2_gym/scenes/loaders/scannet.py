@@ -25,7 +25,7 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 
@@ -56,7 +56,7 @@ NYU40_TO_MPCAT40: Final[tuple[str, ...]] = (
 )
 
 
-def _read_json(path: Path, what: str) -> dict:  # type: ignore[type-arg]
+def _read_json(path: Path, what: str) -> dict[str, Any]:
     require(path, what, f"{path.name} from the ScanNet v2 release")
     try:
         doc = json.loads(path.read_text())

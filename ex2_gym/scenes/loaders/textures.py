@@ -90,7 +90,7 @@ def read_textured_parts(path: Path, what: str) -> list[TexturedPart]:
         raise SceneLoadError(f"{path}: file not found; expected {what}")
     _check_gltf_files(path)
     try:
-        tm = trimesh.load(str(path), force="scene")
+        tm: trimesh.Scene = trimesh.load(str(path), force="scene")  # type: ignore[assignment]  # a Scene, forced
     except Exception as exc:  # trimesh raises many types for a broken file
         raise SceneLoadError(f"{path}: cannot read the glTF file ({type(exc).__name__}: {exc}); "
                              f"expected {what}") from None
