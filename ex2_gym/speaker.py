@@ -128,17 +128,19 @@ def window_surprisal(per_step: Sequence[float], step: int, window: int = SPEAK_P
     return float(s[max(0, step - window):step].sum())
 
 
+class SpeakerScaleError(RuntimeError):
+    """The shipped speaker scale file is missing or was changed."""
+
+
 @cache
 def _scale_document(path: Path = SCALE_PATH) -> dict[str, object]:
-    from ex2_gym.metrics.surprisal import ReferenceModelError
-
     if not path.is_file():
-        raise ReferenceModelError(f"speaker scale {path} not found; reinstall ex2-gym")
+        raise SpeakerScaleError(f"speaker scale {path} not found; reinstall ex2-gym")
     doc = json.loads(path.read_text())
     body = {k: v for k, v in doc.items() if k != "sha256"}
     digest = hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
     if doc.get("version") != SCALE_VERSION or doc.get("sha256") != digest:
-        raise ReferenceModelError(f"{path}: not an unmodified {SCALE_VERSION} file (version or SHA-256 "
+        raise SpeakerScaleError(f"{path}: not an unmodified {SCALE_VERSION} file (version or SHA-256 "
                                   "mismatch); reinstall ex2-gym, the curiosity thresholds depend on it")
     return doc
 
@@ -176,7 +178,7 @@ def calibrate(records: Sequence[dict[str, object]], target: float = PAPER_RANDOM
             "recipe": "random agent (baselines.random) on the val set, S = reference surprisal summed over the "
                       f"{SPEAK_PERIOD} steps before each decision; factor = {target} / mean S",
             "command": "ex2-bench --agent baselines.random --split val --out bench-runs/random-val && "
-                       "python -m ex2_gym.speaker bench-runs/random-val"}
+                       "python benchmark/speaker_scale.py bench-runs/random-val"}
 
 
 def write_scale(doc: dict[str, object], path: Path = SCALE_PATH) -> Path:
@@ -185,27 +187,3 @@ def write_scale(doc: dict[str, object], path: Path = SCALE_PATH) -> Path:
     path.write_text(json.dumps(body, indent=1, sort_keys=True) + "\n")
     _scale_document.cache_clear()
     return path
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m ex2_gym.speaker RUN_FOLDER``: write the scale factor from a random-agent run."""
-    import sys
-
-    from ex2_gym.bench.records import read_record
-
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 1:
-        print("usage: python -m ex2_gym.speaker RUN_FOLDER (an ex2-bench run of baselines.random on val)",
-              file=sys.stderr)
-        return 2
-    records = [read_record(p) for p in sorted(Path(args[0], "records").glob("*.json"))]
-    if not records or any(r["agent"]["spec"] != "baselines.random" for r in records):
-        print(f"{args[0]}: expected the records of an ex2-bench run of baselines.random", file=sys.stderr)
-        return 2
-    doc = calibrate(records)
-    print(f"wrote {write_scale(doc)}: factor {doc['factor']:.6f} from {doc['decisions']} decisions")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -134,8 +134,12 @@ def test_a_pickle_payload_in_a_checkpoint_does_not_run(tmp_path):
 
 
 def _bench(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "ex2_gym.bench.cli", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=600)
+    """``ex2-bench`` through its ``main(argv)`` in this process (``tests/cli_run.py``)."""
+    from cli_run import run_cli
+
+    from ex2_gym.bench.cli import main
+
+    return run_cli(main, *args, cwd=cwd)
 
 
 def test_records_do_not_depend_on_batch_size_or_workers(tmp_path):
@@ -534,22 +538,21 @@ def test_the_ray_backend_writes_the_same_records_and_resumes(tmp_path):
     split = tmp_path / "set.json"
     split.write_text(json.dumps(draw_episode_set("rayset", "val", per_house=2, houses=2, seed=9, steps=40)))
     local, remote = tmp_path / "local", tmp_path / "ray"
-    common = ["--agent", "baselines.controls:bump", "--split", str(split), "--batch", "2"]
-    assert _bench(*common, "--out", str(local)).returncode == 0
-    res = _bench(*common, "--out", str(remote), "--backend", "ray", "--workers", "2")
+    common = ["--split", str(split), "--batch", "2"]
+    assert _bench("--agent", "baselines.controls:bump", *common, "--out", str(local)).returncode == 0
+    # two Ray workers, with an agent found in the driver's current folder as Ray's workers find it
+    (tmp_path / "my_bump.py").write_text("from baselines.controls import bump as make_agent\n")
+    res = _console_bench("--agent", "my_bump", *common, "--out", str(remote), "--backend", "ray", "--workers", "2",
+                         cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     names = sorted(p.name for p in (local / "records").glob("*.json"))
     assert len(names) == 4 and names == sorted(p.name for p in (remote / "records").glob("*.json"))
-    for name in names:
-        assert (local / "records" / name).read_bytes() == (remote / "records" / name).read_bytes()
+    for name in names:  # the same episodes as the local run, whatever the agent's module is called
+        mine, theirs = (json.loads((d / "records" / name).read_text()) for d in (remote, local))
+        assert {**mine, "agent": None} == {**theirs, "agent": None}
     (remote / "records" / names[0]).unlink()
-    res = _bench(*common, "--out", str(remote), "--backend", "ray", "--workers", "1")
-    assert res.returncode == 0 and "resuming: 3 of 4" in res.stderr
-    assert (local / "results.json").read_text() == (remote / "results.json").read_text()
-    # an agent found in the driver's current folder, as Ray's workers find it
-    (tmp_path / "my_bump.py").write_text("from baselines.controls import bump as make_agent\n")
-    res = _console_bench("--agent", "my_bump", *common[2:], "--out", str(tmp_path / "mine"), "--backend", "ray",
-                         "--workers", "1", cwd=tmp_path)
-    assert res.returncode == 0, res.stderr
-    assert [json.loads((tmp_path / "mine" / "records" / n).read_text())["actions"] for n in names] == \
-        [json.loads((local / "records" / n).read_text())["actions"] for n in names]
+    res = _console_bench("--agent", "my_bump", *common, "--out", str(remote), "--backend", "ray", "--workers", "1",
+                         cwd=tmp_path)
+    assert res.returncode == 0 and "resuming: 3 of 4" in res.stderr, res.stderr
+    mine, theirs = (json.loads((d / "results.json").read_text()) for d in (remote, local))
+    assert mine["per_episode"] == theirs["per_episode"] and mine["summary"] == theirs["summary"]

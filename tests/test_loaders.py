@@ -332,7 +332,7 @@ def test_a_folder_of_loose_obj_files_names_the_format_to_pass(tmp_path):
 
 # -- CLI ----------------------------------------------------------------------------------
 def test_ex2_scene_info_and_preview_on_the_procthor_house(tmp_path, capsys):
-    from ex2_gym.scenes.cli import main
+    from ex2_gym.scene_cli import main
 
     assert main(["info", str(SAMPLE_HOUSE)]) == 0
     out = capsys.readouterr().out
@@ -350,14 +350,14 @@ def test_ex2_scene_info_and_preview_on_the_procthor_house(tmp_path, capsys):
 
 
 def test_ex2_scene_info_on_a_procedural_house(capsys):
-    from ex2_gym.scenes.cli import main
+    from ex2_gym.scene_cli import main
 
     assert main(["info", "test/03"]) == 0
     assert "test/03  (procedural-v1)" in capsys.readouterr().out
 
 
 def test_ex2_scene_info_lists_misc_labels(tmp_path, capsys):
-    from ex2_gym.scenes.cli import main
+    from ex2_gym.scene_cli import main
 
     assert main(["info", str(sf.write_hm3d(tmp_path))]) == 0
     out = capsys.readouterr().out
@@ -365,7 +365,7 @@ def test_ex2_scene_info_lists_misc_labels(tmp_path, capsys):
 
 
 def test_ex2_scene_bad_input_is_a_clear_message(tmp_path, capsys):
-    from ex2_gym.scenes.cli import main
+    from ex2_gym.scene_cli import main
 
     (tmp_path / "x.txt").write_text("hello")
     assert main(["info", str(tmp_path / "x.txt")]) == 2
@@ -379,7 +379,7 @@ def test_episode_sets_on_dataset_scenes_run_in_ex2_bench(tmp_path):
     import sys
 
     from ex2_gym.bench.episodes import load_episode_set
-    from ex2_gym.scenes.cli import main
+    from ex2_gym.scene_cli import main
 
     data = tmp_path / "data"
     sf.write_scannet(data / "a", scan="scene0001_00")
@@ -816,7 +816,7 @@ def test_a_walled_up_house_warns_with_its_regions(tmp_path):
 def test_ex2_scene_info_gives_the_share_of_misc_by_pixels_not_by_instances(tmp_path, capsys):
     """One misc instance (a room shell the name rules do not know) filling most of every view is
     one instance, but most of the pixels: ``info`` says both."""
-    from ex2_gym.scenes.cli import main
+    from ex2_gym.scene_cli import main
 
     path = sf.write_obj(tmp_path / "rooms.obj")
     text = path.read_text()

@@ -60,8 +60,7 @@ def test_decisions_every_period_and_the_20_step_window():
 
 
 def test_the_scale_factor_file_is_versioned_and_checksummed(tmp_path):
-    from ex2_gym.metrics.surprisal import ReferenceModelError
-    from ex2_gym.speaker import SCALE_PATH, _scale_document, paper_scale
+    from ex2_gym.speaker import SCALE_PATH, SpeakerScaleError, _scale_document, paper_scale
 
     doc = json.loads(SCALE_PATH.read_text())
     assert doc["version"] == "speaker-scale-v1" and doc["target"] == 0.333 and paper_scale() == doc["factor"] > 0
@@ -70,7 +69,7 @@ def test_the_scale_factor_file_is_versioned_and_checksummed(tmp_path):
     doc["factor"] *= 2
     bad = tmp_path / "scale.json"
     bad.write_text(json.dumps(doc))
-    with pytest.raises(ReferenceModelError, match="SHA-256"):
+    with pytest.raises(SpeakerScaleError, match="SHA-256"):
         _scale_document(bad)
 
 
@@ -109,8 +108,12 @@ def _write_set(tmp_path, steps=100, houses=1):
 
 
 def _bench(*args, cwd=None, env=None):
-    return subprocess.run([sys.executable, "-m", "ex2_gym.bench.cli", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=900, env=env)
+    """``ex2-bench`` through its ``main(argv)`` in this process (``tests/cli_run.py``)."""
+    from cli_run import run_cli
+
+    from ex2_gym.bench.cli import main
+
+    return run_cli(main, *args, cwd=cwd, env=env)
 
 
 def test_oracle_run_gives_table_two_and_speech_records_that_rescore(tmp_path):

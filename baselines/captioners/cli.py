@@ -143,7 +143,7 @@ def _evaluate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 
     from baselines.captioners.dataset import DatasetError
     from baselines.captioners.quality import evaluate_captioner, quality_table
-    from ex2_gym.bench.cli import parse_options
+    from ex2_gym.bench.arguments import parse_options
     from ex2_gym.captioning import CaptionerError
     from ex2_gym.metrics.records import write_json
 

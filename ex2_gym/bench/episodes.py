@@ -81,7 +81,7 @@ def _checksum_v1(episodes: list[dict[str, Any]]) -> str:
     return hashlib.sha256(json.dumps(episodes, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
-def _finish(doc: dict[str, Any]) -> dict[str, Any]:
+def finish_set(doc: dict[str, Any]) -> dict[str, Any]:
     """``doc`` with its checksum, the keys in file order."""
     doc = {"format": EPISODE_SET_FORMAT, "version": EPISODE_SET_VERSION, **doc}
     doc["checksum"] = set_checksum(doc)
@@ -140,13 +140,13 @@ def draw_scene_episodes(name: str, scenes: Sequence[str], per_scene: int, seed: 
         doc |= {"scene_format": format, "scene_options": dict(options)}
     if relative:
         doc["scene_paths"] = "relative"
-    return _finish(doc | {"episodes": episodes})
+    return finish_set(doc | {"episodes": episodes})
 
 
 def _relative_names(scenes: Sequence[str], scene_root: str | Path | None) -> list[str]:
     """Each scene path (``file`` or ``file#k``) relative to ``scene_root`` (default: the
     deepest common folder), with ``/`` separators."""
-    parts = [_split_index(s) for s in scenes]
+    parts = [split_index(s) for s in scenes]
     files = [os.path.abspath(f) for f, _ in parts]
     root = os.path.abspath(scene_root) if scene_root is not None else os.path.commonpath(
         [os.path.dirname(f) for f in files])
@@ -160,7 +160,7 @@ def _relative_names(scenes: Sequence[str], scene_root: str | Path | None) -> lis
     return out
 
 
-def _split_index(scene: str) -> tuple[str, str]:
+def split_index(scene: str) -> tuple[str, str]:
     """``file#k`` -> (``file``, ``#k``) when ``file`` exists; otherwise (``scene``, "")."""
     head, sep, tail = scene.rpartition("#")
     return (head, sep + tail) if sep and Path(head).is_file() else (scene, "")
@@ -180,7 +180,7 @@ def scene_root(doc: dict[str, Any], episodes: Sequence[Episode], given: str | Pa
     if not Path(root).is_dir():
         raise EpisodeSetError(f"scene root {root!r} is not a folder; pass the folder the set's scenes are in "
                               f"(--scene-root or {SCENE_ROOT_ENV})")
-    first = _split_index(scene_location(episodes[0].scene, root))[0]
+    first = split_index(scene_location(episodes[0].scene, root))[0]
     if not Path(first).exists():
         raise EpisodeSetError(f"scene {episodes[0].scene!r} of set {doc.get('name')!r} is not under the scene root "
                               f"{root} ({first} not found); pass the folder the set was drawn from as --scene-root "
@@ -273,33 +273,5 @@ def derive_set(name: str, parent: dict[str, Any], per_house: int) -> dict[str, A
             kept[e["scene"]] = kept.get(e["scene"], 0) + 1
             episodes.append(e)
     body = {k: v for k, v in parent.items() if k not in ("format", "version", "checksum", "episodes")}
-    return _finish(body | {"name": name, "derived_from": {"name": parent["name"], "checksum": parent["checksum"],
+    return finish_set(body | {"name": name, "derived_from": {"name": parent["name"], "checksum": parent["checksum"],
                                                           "per_scene": per_house}, "episodes": episodes})
-
-
-def main() -> None:
-    """Write the shipped sets into ``ex2_gym/bench/sets/`` (deterministic): a standard set is
-    drawn when its file is missing, otherwise its episodes are kept and re-checksummed (a
-    version-1 file becomes version 2 after its own checksum is verified); derived sets are
-    cut from them."""
-    SETS_DIR.mkdir(parents=True, exist_ok=True)
-    docs = {}
-    for name, (split, per_house, houses, seed) in STANDARD_SETS.items():
-        path = SETS_DIR / f"{name}.json"
-        if path.exists():
-            old = json.loads(path.read_text())
-            check_episode_set(old, str(path))
-            body = {k: v for k, v in old.items() if k not in ("format", "version", "checksum")}
-            doc = _finish(body)
-        else:
-            doc = draw_episode_set(name, split, per_house, houses, seed)
-        docs[name] = doc
-    for name, (parent, per_house) in DERIVED_SETS.items():
-        docs[name] = derive_set(name, docs[parent], per_house)
-    for name, doc in docs.items():
-        (SETS_DIR / f"{name}.json").write_text(json.dumps(doc, indent=1) + "\n")
-        print(f"{name}: {len(doc['episodes'])} episodes, checksum {doc['checksum'][:12]}")
-
-
-if __name__ == "__main__":
-    main()

@@ -263,13 +263,56 @@ def _check_action(a: object, spec: RunSpec, t: int, episode: Episode) -> int:
     return int(a)
 
 
+def _actions(t: int, eps: list[_Episode], agents: list[Any], spec: RunSpec, batched: bool,
+             privileged: bool) -> list[Any]:
+    """The actions of step ``t`` of every episode of a batch: replayed, from a batched agent
+    (one call for all), or from each episode's own agent."""
+    from ex2_gym.agents import agent_info
+
+    if spec.replay is not None:
+        return [int(spec.replay.actions[e.episode.id][t]) for e in eps]
+    infos = [agent_info(e.info, privileged) for e in eps]
+    if batched:
+        acts = list(agents[0].act_batch([e.obs for e in eps], infos))
+        if len(acts) != len(eps):
+            raise ValueError(f"agent {spec.agent!r}: act_batch returned {len(acts)} actions for "
+                             f"{len(eps)} episodes at step {t}")
+        return acts
+    return [agent.act(e.obs, info) for agent, e, info in zip(agents, eps, infos)]
+
+
+def _record(e: _Episode, spec: RunSpec, reference: str) -> dict[str, Any]:
+    """The episode record (``ex2_gym.bench.records``) of a finished episode."""
+    ep, replay = e.episode, spec.replay
+    doc: dict[str, Any] = {
+        "format": RECORD_FORMAT, "version": RECORD_VERSION, "episode": ep.id, "scene": ep.scene,
+        "start": list(ep.start), "seed": ep.seed,
+        "agent": {"spec": spec.agent, "options": spec.agent_options}, "episode_set": spec.episode_set,
+        "reference": reference, "steps": spec.steps, "actions": "".join(map(str, e.actions)),
+        "poses": e.poses, "collisions": e.collisions, "area_seen": e.area, "new_area": e.new_area,
+        "surprisal": [round(s, 5) for s in e.surprisal],
+        "objects_seen": len(e.seen & e.house_objects), "objects_total": len(e.house_objects),
+        "speaker_period": spec.speaker_period, "decisions": e.decisions,
+    }
+    if replay is not None and replay.captioner is not None:
+        doc["captioner"] = replay.captioner
+    elif _worker["captioner"] is not None:
+        cap = _worker["captioner"]
+        doc["captioner"] = {"spec": spec.captioner, "options": spec.captioner_options,
+                            "resolution": list(cap.resolution),
+                            "privileged": getattr(cap, "privileged", False) is True}
+        if getattr(cap, "provenance", None) is not None:
+            doc["captioner"]["provenance"] = cap.provenance
+    return doc
+
+
 def run_batch(episodes: list[Episode], out: Path | None) -> list[dict[str, Any]]:
     """Run ``episodes`` in lockstep in this worker (one env each; a batched agent is called
     once per step for all of them, a per-episode agent has one copy per episode) and write
     their records into ``out``; return their summaries (with ``out=None``, each summary
     carries its record under ``"record"`` instead: the Ray backend's workers may not share
     the driver's disk). An episode's record does not depend on the batch it ran in."""
-    from ex2_gym.agents import agent_info, is_privileged, load_agent
+    from ex2_gym.agents import is_privileged, load_agent
     from ex2_gym.metrics.surprisal import navigation_score
 
     if "start_error" in _worker:
@@ -293,17 +336,7 @@ def run_batch(episodes: list[Episode], out: Path | None) -> list[dict[str, Any]]
         for agent, episode in zip(agents, episodes):
             agent.reset(episode.seed)
     for t in range(spec.steps):
-        if replay is not None:
-            acts = [int(replay.actions[e.id][t]) for e in episodes]
-        elif batched:
-            infos = [agent_info(e.info, privileged) for e in eps]
-            acts = list(agents[0].act_batch([e.obs for e in eps], infos))
-            if len(acts) != len(eps):
-                raise ValueError(f"agent {spec.agent!r}: act_batch returned {len(acts)} actions for "
-                                 f"{len(eps)} episodes at step {t}")
-        else:
-            infos = [agent_info(e.info, privileged) for e in eps]
-            acts = [agent.act(e.obs, info) for agent, e, info in zip(agents, eps, infos)]
+        acts = _actions(t, eps, agents, spec, batched, privileged)
         for e, a in zip(eps, acts):
             e.step(_check_action(a, spec, t, e.episode), t, spec, ref)
         captioner = _worker["captioner"]
@@ -312,25 +345,7 @@ def run_batch(episodes: list[Episode], out: Path | None) -> list[dict[str, Any]]
     summaries = []
     for e in eps:
         ep = e.episode
-        doc = {
-            "format": RECORD_FORMAT, "version": RECORD_VERSION, "episode": ep.id, "scene": ep.scene,
-            "start": list(ep.start), "seed": ep.seed,
-            "agent": {"spec": spec.agent, "options": spec.agent_options}, "episode_set": spec.episode_set,
-            "reference": ref.version, "steps": spec.steps, "actions": "".join(map(str, e.actions)),
-            "poses": e.poses, "collisions": e.collisions, "area_seen": e.area, "new_area": e.new_area,
-            "surprisal": [round(s, 5) for s in e.surprisal],
-            "objects_seen": len(e.seen & e.house_objects), "objects_total": len(e.house_objects),
-            "speaker_period": spec.speaker_period, "decisions": e.decisions,
-        }
-        if replay is not None and replay.captioner is not None:
-            doc["captioner"] = replay.captioner
-        elif _worker["captioner"] is not None:
-            cap = _worker["captioner"]
-            doc["captioner"] = {"spec": spec.captioner, "options": spec.captioner_options,
-                                "resolution": list(cap.resolution),
-                                "privileged": getattr(cap, "privileged", False) is True}
-            if getattr(cap, "provenance", None) is not None:
-                doc["captioner"]["provenance"] = cap.provenance
+        doc = _record(e, spec, ref.version)
         summary = {"episode": ep.id, "surprisal": navigation_score(np.asarray(e.surprisal)),
                    "area": e.area[-1] if e.area else math.nan}
         if out is None:

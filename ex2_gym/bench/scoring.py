@@ -20,6 +20,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ex2_gym.bench.arguments import UsageError
+
 
 def _fail(parser: argparse.ArgumentParser, msg: str) -> int:
     parser.exit(2, f"{parser.prog}: error: {msg}\n")
@@ -40,7 +42,7 @@ def _set_of(name: str, split: str | None) -> tuple[dict[str, Any], list[Any]]:
 
 
 def submit_main(argv: list[str]) -> int:
-    from ex2_gym.bench.cli import SAFE_NAME
+    from ex2_gym.bench.arguments import SAFE_NAME
     from ex2_gym.bench.episodes import EpisodeSetError
     from ex2_gym.bench.records import EpisodeRecordError, read_record, record_path
     from ex2_gym.bench.submission import SubmissionError, pack, write_submission
@@ -119,22 +121,7 @@ def row_disagreement(row: dict[str, Any], doc: dict[str, Any], replayed: dict[st
     return None
 
 
-def score_main(argv: list[str]) -> int:
-    from ex2_gym.bench.episodes import EpisodeSetError, scene_root
-    from ex2_gym.bench.html import write_run_report
-    from ex2_gym.bench.records import EpisodeRecordError, matches_episode, read_record, record_path
-    from ex2_gym.bench.report import PublishRefusedError, publish, run_markdown, score_records, trajectory_figure
-    from ex2_gym.bench.run import EpisodeFailedError, Replay, RunSpec, run_episodes
-    from ex2_gym.bench.submission import (
-        SubmissionError,
-        check_submission,
-        content_sha256,
-        describe_disagreement,
-        first_disagreement,
-        read_submission,
-    )
-    from ex2_gym.metrics.records import write_json
-
+def _score_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ex2-bench score",
                                      description="Replay a leaderboard submission and score it.")
     parser.add_argument("submission", type=Path, help="the submission file (NAME.ex2sub)")
@@ -155,39 +142,128 @@ def score_main(argv: list[str]) -> int:
     parser.add_argument("--against", type=Path, default=None, metavar="RESULTS.json",
                         help="re-verify a board row: exit 0 only if this is the row's submission and its replay "
                              "gives the row's per-episode scores (--against benchmark/results/random-test-216.json)")
-    args = parser.parse_args(argv)
-    if args.workers < 1 or args.batch < 1:
-        return _fail(parser, f"--workers {args.workers} / --batch {args.batch}: expected at least 1")
-    if args.ray_address and args.backend != "ray":
-        return _fail(parser, f"--ray-address {args.ray_address!r} does nothing without --backend ray; add it, or "
-                     "drop --ray-address to replay in local processes")
-    where = str(args.submission)
-    row = None
-    if args.against is not None:
+    return parser
+
+
+def _read_row(path: Path) -> dict[str, Any]:
+    """The board row ``--against`` names (a results file)."""
+    try:
+        row = json.loads(path.read_text())
+        if not isinstance(row, dict) or not isinstance(row.get("per_episode"), list):
+            raise ValueError("no per_episode scores")
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"--against {str(path)!r}: not a board row's results file ({exc}); "
+                         "pass one of benchmark/results/*.json") from None
+    return row
+
+
+def _read_checked(path: Path, split: str | None, scene_root_arg: str | None) -> tuple[Any, ...]:
+    """The submission (checked against its episode set), its SHA-256, the set and its scenes' root."""
+    from ex2_gym.bench.episodes import EpisodeSetError, scene_root
+    from ex2_gym.bench.submission import SubmissionError, check_submission, read_submission
+
+    where = str(path)
+    try:
+        doc, sha = read_submission(path)
+        es = doc.get("episode_set") if isinstance(doc, dict) else None
+        set_name = es.get("name") if isinstance(es, dict) else None
+        if not isinstance(set_name, str):
+            raise SubmissionError(f"{where}: field 'episode_set' must name the set the run used")
+        set_doc, set_episodes = _set_of(set_name, split)
+        check_submission(doc, where, set_doc, set_episodes)
+        root = scene_root(set_doc, set_episodes, scene_root_arg)
+    except (SubmissionError, EpisodeSetError) as exc:
+        raise UsageError(str(exc)) from None
+    return doc, sha, set_doc, set_episodes, root
+
+
+def _check_replay_folder(out: Path, run_meta: dict[str, Any]) -> None:
+    """``out/run.json`` names this submission (a new folder gets it): a replay resumes only its own."""
+    meta_path = out / "run.json"
+    if not meta_path.exists():
+        meta_path.write_text(json.dumps(run_meta, indent=1) + "\n")
+        return
+    try:
+        old = json.loads(meta_path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        old = None
+    if old != run_meta:
+        raise UsageError(f"{out} holds the replay of another submission; pass another --out")
+
+
+def _replayed(out: Path, episodes: list[Any], run: dict[str, Any], replay: Any,
+              captioned: bool) -> tuple[int, list[Any]]:
+    """How many of ``episodes`` are replayed in ``out`` already (each the replay of this
+    submission: its actions and captions), and the ones still to replay."""
+    from ex2_gym.bench.records import EpisodeRecordError, matches_episode, read_record, record_path
+
+    done, todo = 0, []
+    for ep in episodes:
+        path = record_path(out, ep.id)
+        if not path.exists():
+            todo.append(ep)
+            continue
         try:
-            row = json.loads(args.against.read_text())
-            if not isinstance(row, dict) or not isinstance(row.get("per_episode"), list):
-                raise ValueError("no per_episode scores")
-        except (OSError, ValueError) as exc:
-            return _fail(parser, f"--against {str(args.against)!r}: not a board row's results file ({exc}); "
-                         "pass one of benchmark/results/*.json")
+            rec = read_record(path)
+        except EpisodeRecordError as exc:
+            raise UsageError(str(exc)) from None
+        why = matches_episode(rec, ep, run)
+        texts = [d.get("text") for d in rec.get("decisions", [])] if captioned else []
+        if why or rec["actions"] != replay.actions[ep.id] or texts != replay.captions[ep.id]:
+            raise UsageError(f"{path}: not the replay of this submission ({why or 'other actions or captions'}); "
+                             "pass another --out")
+        done += 1
+    return done, todo
+
+
+def _verified(row: dict[str, Any], doc: dict[str, Any], results: dict[str, Any], against: Path, where: str) -> bool:
+    """Print whether the replay re-verifies the board row (:func:`row_disagreement`)."""
+    problem = row_disagreement(row, doc, results)
+    if problem:
+        print(f"ex2-bench score: not verified against {against}: {problem}", file=sys.stderr)
+        return False
+    print(f"verified: {where} is the submission of {against} and its replay of {len(results['per_episode'])} "
+          "episodes gives the row's scores")
+    return True
+
+
+def score_main(argv: list[str]) -> int:
+    parser = _score_parser()
+    args = parser.parse_args(argv)
+    try:
+        return _score(args)
+    except UsageError as exc:
+        return _fail(parser, str(exc))
+
+
+def _check_score_args(args: argparse.Namespace) -> None:
+    if args.workers < 1 or args.batch < 1:
+        raise UsageError(f"--workers {args.workers} / --batch {args.batch}: expected at least 1")
+    if args.ray_address and args.backend != "ray":
+        raise UsageError(f"--ray-address {args.ray_address!r} does nothing without --backend ray; add it, or "
+                         "drop --ray-address to replay in local processes")
+
+
+def _score(args: argparse.Namespace) -> int:
+    """Replay the submission, compare its claims, score it and write the replay's outputs."""
+    from ex2_gym.bench.arguments import output_folder_problem
+    from ex2_gym.bench.html import write_run_report
+    from ex2_gym.bench.records import read_record, record_path
+    from ex2_gym.bench.report import PublishRefusedError, publish, run_markdown, score_records, trajectory_figure
+    from ex2_gym.bench.run import EpisodeFailedError, Replay, RunSpec, run_episodes
+    from ex2_gym.bench.submission import content_sha256, describe_disagreement, first_disagreement
+    from ex2_gym.metrics.records import write_json
+
+    _check_score_args(args)
+    where = str(args.submission)
+    row = _read_row(args.against) if args.against is not None else None
     try:
         from ex2_gym.device import resolve_device
 
         device = resolve_device(args.device)
     except ValueError as exc:
-        return _fail(parser, str(exc))
-    try:
-        doc, sha = read_submission(args.submission)
-        es = doc.get("episode_set") if isinstance(doc, dict) else None
-        set_name = es.get("name") if isinstance(es, dict) else None
-        if not isinstance(set_name, str):
-            raise SubmissionError(f"{where}: field 'episode_set' must name the set the run used")
-        set_doc, set_episodes = _set_of(set_name, args.split)
-        check_submission(doc, where, set_doc, set_episodes)
-        root = scene_root(set_doc, set_episodes, args.scene_root)
-    except (SubmissionError, EpisodeSetError) as exc:
-        return _fail(parser, str(exc))
+        raise UsageError(str(exc)) from None
+    doc, sha, set_doc, set_episodes, root = _read_checked(args.submission, args.split, args.scene_root)
     agent = doc["agent"]
     name = agent["name"]
     submitted = {e["id"]: e for e in doc["episodes"]}
@@ -199,42 +275,14 @@ def score_main(argv: list[str]) -> int:
                    set_doc["steps"], scene_format=set_doc.get("scene_format"),
                    scene_options=set_doc.get("scene_options") or {}, speaker_period=doc["speaker_period"],
                    scene_root=root, replay=replay, device=device)
-    from ex2_gym.bench.cli import output_folder_problem
-
     out = args.out or Path("bench-runs") / f"score-{name}-{set_doc['name']}"
     problem = output_folder_problem(out)
     if problem:
-        return _fail(parser, problem)
-    run_meta = {"submission_sha256": sha, "agent": agent, "episode_set": spec.episode_set}
-    meta_path = out / "run.json"
-    if meta_path.exists():
-        try:
-            old = json.loads(meta_path.read_text())
-        except json.JSONDecodeError:
-            old = None
-        if old != run_meta:
-            return _fail(parser, f"{out} holds the replay of another submission; pass another --out")
-    else:
-        meta_path.write_text(json.dumps(run_meta, indent=1) + "\n")
-
-    run_spec = {"steps": spec.steps, "episode_set": spec.episode_set,
-                "agent": {"spec": agent["spec"], "options": agent["options"]}}
-    todo, done = [], 0
-    for ep in episodes:
-        path = record_path(out, ep.id)
-        if not path.exists():
-            todo.append(ep)
-            continue
-        try:
-            rec = read_record(path)
-        except EpisodeRecordError as exc:
-            return _fail(parser, str(exc))
-        why = matches_episode(rec, ep, run_spec)
-        texts = [d.get("text") for d in rec.get("decisions", [])] if doc["captioner"] else []
-        if why or rec["actions"] != replay.actions[ep.id] or texts != replay.captions[ep.id]:
-            return _fail(parser, f"{path}: not the replay of this submission ({why or 'other actions or captions'}); "
-                         "pass another --out")
-        done += 1
+        raise UsageError(problem)
+    _check_replay_folder(out, {"submission_sha256": sha, "agent": agent, "episode_set": spec.episode_set})
+    done, todo = _replayed(out, episodes, {"steps": spec.steps, "episode_set": spec.episode_set,
+                                           "agent": {"spec": agent["spec"], "options": agent["options"]}},
+                           replay, bool(doc["captioner"]))
     if done:
         print(f"resuming: {done} of {len(episodes)} episodes already replayed in {out}", file=sys.stderr)
     if todo:
@@ -245,18 +293,15 @@ def score_main(argv: list[str]) -> int:
                 for _ in run_episodes(spec, todo, out, args.workers, args.batch, args.backend, args.ray_address):
                     bar.update(1)
         except EpisodeFailedError as exc:
-            return _fail(parser, str(exc))
+            raise UsageError(str(exc)) from None
     records = [read_record(record_path(out, ep.id)) for ep in episodes]
-    disagreements = []
-    for ep, rec in zip(episodes, records):
-        d = first_disagreement(submitted[ep.id].get("claimed"), rec)
-        if d is not None:
-            disagreements.append({"episode": ep.id, **d})
+    disagreements = [{"episode": ep.id, **d} for ep, rec in zip(episodes, records)
+                     if (d := first_disagreement(submitted[ep.id].get("claimed"), rec)) is not None]
     if disagreements and not args.rescore:
         first = disagreements[0]
-        return _fail(parser, f"{where}: rejected: the replay disagrees with what the submission claims in "
-                     f"{len(disagreements)} episode(s); first: {describe_disagreement(first['episode'], first)}. "
-                     "Pass --rescore to score it from the replay, flagged as re-scored")
+        raise UsageError(f"{where}: rejected: the replay disagrees with what the submission claims in "
+                         f"{len(disagreements)} episode(s); first: {describe_disagreement(first['episode'], first)}. "
+                         "Pass --rescore to score it from the replay, flagged as re-scored")
     results = score_records(name, records, agent["track"])
     results["verification"] = {
         "method": "replay", "submission_sha256": sha, "content_sha256": content_sha256(doc),
@@ -277,16 +322,11 @@ def score_main(argv: list[str]) -> int:
     for d in disagreements[:3]:
         print(f"re-scored from the replay: {describe_disagreement(d['episode'], d)}", file=sys.stderr)
     print(f"\nreplayed {len(episodes)} episodes; wrote {out / 'results.json'}, {out / 'table.md'}, {report}")
-    if row is not None:
-        problem = row_disagreement(row, doc, results)
-        if problem:
-            print(f"ex2-bench score: not verified against {args.against}: {problem}", file=sys.stderr)
-            return 1
-        print(f"verified: {where} is the submission of {args.against} and its replay of {len(episodes)} episodes "
-              "gives the row's scores")
+    if row is not None and not _verified(row, doc, results, args.against, where):
+        return 1
     if args.leaderboard:
         try:
             print(f"updated {publish(out / 'results.json', results, set_doc, len(set_episodes), doc, report)}")
         except PublishRefusedError as exc:
-            return _fail(parser, f"--leaderboard: {exc}; the published results are unchanged")
+            raise UsageError(f"--leaderboard: {exc}; the published results are unchanged") from None
     return 0

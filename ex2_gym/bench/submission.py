@@ -134,9 +134,41 @@ def read_submission(path: Path) -> tuple[dict[str, Any], str]:
 
 def check_submission(doc: Any, where: str, set_doc: dict[str, Any], set_episodes: list[Episode]) -> None:
     """Every check that needs no replay; raises :class:`SubmissionError` naming the field."""
-    from ex2_gym.bench.cli import SAFE_NAME
-    from ex2_gym.captioning import CaptionerError, check_captions
+    _check_header(doc, where)
+    _check_agent(doc.get("agent"), where)
+    _check_set(doc, where, set_doc)
+    period = doc.get("speaker_period")
+    if isinstance(period, bool) or not isinstance(period, int) or period < 1:
+        raise SubmissionError(f"{where}: field 'speaker_period' is {period!r}; expected a positive integer")
+    cap = doc.get("captioner")
+    if cap is not None:
+        _check_captioner(cap, where)
+    eps = doc.get("episodes")
+    if not isinstance(eps, list) or not eps:
+        raise SubmissionError(f"{where}: field 'episodes' must be a non-empty list")
+    in_set = {e.id for e in set_episodes}
+    seen: set[str] = set()
+    for k, e in enumerate(eps):
+        eid = e.get("id") if isinstance(e, dict) else None
+        if not isinstance(eid, str):
+            raise SubmissionError(f"{where}: episode {k} has no string 'id'")
+        at = f"{where}: episode {eid!r}"
+        if eid not in in_set:
+            raise SubmissionError(f"{at} is not in set {set_doc['name']!r}")
+        if eid in seen:
+            raise SubmissionError(f"{at} appears twice")
+        seen.add(eid)
+        _check_episode(e, at, doc["steps"], period, cap)
+    missing = [e.id for e in set_episodes if e.id not in seen]
+    if missing and doc.get("partial") is not True:
+        shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
+        raise SubmissionError(f"{where}: misses {len(missing)} episodes of set {set_doc['name']!r} ({shown}) but "
+                              "is not marked 'partial'; pack the whole run, or pack it with --partial")
+    if not missing and doc.get("partial") is True:
+        raise SubmissionError(f"{where}: is marked 'partial' but covers the whole set; pack it again without --partial")
 
+
+def _check_header(doc: Any, where: str) -> None:
     if not isinstance(doc, dict) or doc.get("format") != SUBMISSION_FORMAT:
         raise SubmissionError(f"{where}: field 'format' must be {SUBMISSION_FORMAT!r}; pack a run with "
                               "ex2-bench submit")
@@ -146,7 +178,11 @@ def check_submission(doc: Any, where: str, set_doc: dict[str, Any], set_episodes
     if version > SUBMISSION_VERSION:
         raise SubmissionError(f"{where}: submission format version {version} is newer than this ex2-gym reads "
                               f"({SUBMISSION_VERSION}); upgrade ex2-gym to score it")
-    agent = doc.get("agent")
+
+
+def _check_agent(agent: Any, where: str) -> None:
+    from ex2_gym.bench.arguments import SAFE_NAME
+
     if not isinstance(agent, dict):
         raise SubmissionError(f"{where}: field 'agent' is {agent!r}; expected an object with 'name', 'spec', "
                               "'options' and 'track'")
@@ -158,6 +194,9 @@ def check_submission(doc: Any, where: str, set_doc: dict[str, Any], set_episodes
             agent.get("track") not in ("standard", "privileged") or not isinstance(agent.get("description", ""), str):
         raise SubmissionError(f"{where}: field 'agent' needs 'spec' (string), 'options' (object), 'description' "
                               "(string) and 'track' ('standard' or 'privileged')")
+
+
+def _check_set(doc: dict[str, Any], where: str, set_doc: dict[str, Any]) -> None:
     es = doc.get("episode_set")
     if not isinstance(es, dict) or es.get("name") != set_doc["name"]:
         got_set = es.get("name") if isinstance(es, dict) else es
@@ -170,79 +209,65 @@ def check_submission(doc: Any, where: str, set_doc: dict[str, Any], set_episodes
     steps = doc.get("steps")
     if steps != set_doc["steps"]:
         raise SubmissionError(f"{where}: field 'steps' is {steps!r}, set {set_doc['name']!r} has {set_doc['steps']}")
-    period = doc.get("speaker_period")
-    if isinstance(period, bool) or not isinstance(period, int) or period < 1:
-        raise SubmissionError(f"{where}: field 'speaker_period' is {period!r}; expected a positive integer")
-    cap = doc.get("captioner")
-    if cap is not None:
-        res = cap.get("resolution") if isinstance(cap, dict) else None
-        if not (isinstance(cap, dict) and isinstance(cap.get("spec"), str) and isinstance(cap.get("options"), dict)
-                and isinstance(res, list) and len(res) == 2
-                and all(isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 1024 for v in res)
-                and isinstance(cap.get("privileged"), bool)):
-            raise SubmissionError(f"{where}: field 'captioner' must be null or hold 'spec', 'options', 'resolution' "
-                                  "([width, height], 8..1024 pixels) and 'privileged' (true/false)")
-        if "provenance" in cap:
-            from ex2_gym.captioning import MAX_PROVENANCE_CHARS
 
-            prov = cap["provenance"]
-            if not isinstance(prov, dict) or len(json.dumps(prov)) > MAX_PROVENANCE_CHARS:
-                raise SubmissionError(f"{where}: field 'captioner.provenance' must be an object of at most "
-                                      f"{MAX_PROVENANCE_CHARS:,} characters as JSON (got {type(prov).__name__}); "
-                                      "declare the weights' checksum, steps, wall time and command only")
-    eps = doc.get("episodes")
-    if not isinstance(eps, list) or not eps:
-        raise SubmissionError(f"{where}: field 'episodes' must be a non-empty list")
-    in_set = {e.id for e in set_episodes}
-    seen: set[str] = set()
+
+def _check_captioner(cap: Any, where: str) -> None:
+    res = cap.get("resolution") if isinstance(cap, dict) else None
+    if not (isinstance(cap, dict) and isinstance(cap.get("spec"), str) and isinstance(cap.get("options"), dict)
+            and isinstance(res, list) and len(res) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 1024 for v in res)
+            and isinstance(cap.get("privileged"), bool)):
+        raise SubmissionError(f"{where}: field 'captioner' must be null or hold 'spec', 'options', 'resolution' "
+                              "([width, height], 8..1024 pixels) and 'privileged' (true/false)")
+    if "provenance" in cap:
+        from ex2_gym.captioning import MAX_PROVENANCE_CHARS
+
+        prov = cap["provenance"]
+        if not isinstance(prov, dict) or len(json.dumps(prov)) > MAX_PROVENANCE_CHARS:
+            raise SubmissionError(f"{where}: field 'captioner.provenance' must be an object of at most "
+                                  f"{MAX_PROVENANCE_CHARS:,} characters as JSON (got {type(prov).__name__}); "
+                                  "declare the weights' checksum, steps, wall time and command only")
+
+
+def _check_episode(e: dict[str, Any], at: str, steps: int, period: int, cap: dict[str, Any] | None) -> None:
+    """One episode's actions, captions (one per speaker decision) and claims."""
+    actions = e.get("actions")
+    if not isinstance(actions, str) or len(actions) != steps or set(actions) - set("012"):
+        got = f"{len(actions)} characters" if isinstance(actions, str) else type(actions).__name__
+        bad = sorted(set(actions) - set("012"))[:3] if isinstance(actions, str) else []
+        raise SubmissionError(f"{at}: field 'actions' must be {steps} characters of 0 (forward), 1 (left) and "
+                              f"2 (right); got {got}" + (f" with {bad}" if bad else ""))
+    captions = e.get("captions")
+    if cap is None:
+        if captions is not None:
+            raise SubmissionError(f"{at}: has 'captions' but the submission names no 'captioner'")
+    else:
+        _check_captions(captions, at, steps, period, cap)
+    claimed = e.get("claimed")
+    if claimed is not None and not isinstance(claimed, dict):
+        raise SubmissionError(f"{at}: field 'claimed' must be an object or absent")
+
+
+def _check_captions(captions: Any, at: str, steps: int, period: int, cap: dict[str, Any]) -> None:
+    from ex2_gym.captioning import CaptionerError, check_captions
+
+    if not isinstance(captions, list) or not all(isinstance(c, dict) and isinstance(c.get("step"), int)
+                                                 for c in captions):
+        raise SubmissionError(f"{at}: field 'captions' must be a list of {{'step', 'text'}}")
     decision_steps = list(range(period, steps + 1, period))
-    for k, e in enumerate(eps):
-        eid = e.get("id") if isinstance(e, dict) else None
-        if not isinstance(eid, str):
-            raise SubmissionError(f"{where}: episode {k} has no string 'id'")
-        at = f"{where}: episode {eid!r}"
-        if eid not in in_set:
-            raise SubmissionError(f"{at} is not in set {set_doc['name']!r}")
-        if eid in seen:
-            raise SubmissionError(f"{at} appears twice")
-        seen.add(eid)
-        actions = e.get("actions")
-        if not isinstance(actions, str) or len(actions) != steps or set(actions) - set("012"):
-            got = f"{len(actions)} characters" if isinstance(actions, str) else type(actions).__name__
-            bad = sorted(set(actions) - set("012"))[:3] if isinstance(actions, str) else []
-            raise SubmissionError(f"{at}: field 'actions' must be {steps} characters of 0 (forward), 1 (left) and "
-                                  f"2 (right); got {got}" + (f" with {bad}" if bad else ""))
-        captions = e.get("captions")
-        if cap is None:
-            if captions is not None:
-                raise SubmissionError(f"{at}: has 'captions' but the submission names no 'captioner'")
-        else:
-            if not isinstance(captions, list) or not all(
-                    isinstance(c, dict) and isinstance(c.get("step"), int) for c in captions):
-                raise SubmissionError(f"{at}: field 'captions' must be a list of {{'step', 'text'}}")
-            got_steps = [c["step"] for c in captions]
-            if got_steps != decision_steps:
-                wrong = next((s for s, d in zip(got_steps, decision_steps) if s != d),
-                             got_steps[len(decision_steps)] if len(got_steps) > len(decision_steps) else None)
-                last = decision_steps[-1] if decision_steps else period
-                raise SubmissionError(f"{at}: captions must come one per speaker decision, at steps {period}, "
-                                      f"{2 * period}, ... {last}, in order; "
-                                      + (f"step {wrong} is out of place" if wrong is not None else
-                                         f"got {len(got_steps)} of {len(decision_steps)}"))
-            try:
-                check_captions(cap["spec"], [c.get("text") for c in captions], len(captions), at)
-            except CaptionerError as exc:
-                raise SubmissionError(str(exc)) from None
-        claimed = e.get("claimed")
-        if claimed is not None and not isinstance(claimed, dict):
-            raise SubmissionError(f"{at}: field 'claimed' must be an object or absent")
-    missing = [e.id for e in set_episodes if e.id not in seen]
-    if missing and doc.get("partial") is not True:
-        shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
-        raise SubmissionError(f"{where}: misses {len(missing)} episodes of set {set_doc['name']!r} ({shown}) but "
-                              "is not marked 'partial'; pack the whole run, or pack it with --partial")
-    if not missing and doc.get("partial") is True:
-        raise SubmissionError(f"{where}: is marked 'partial' but covers the whole set; pack it again without --partial")
+    got_steps = [c["step"] for c in captions]
+    if got_steps != decision_steps:
+        wrong = next((s for s, d in zip(got_steps, decision_steps) if s != d),
+                     got_steps[len(decision_steps)] if len(got_steps) > len(decision_steps) else None)
+        last = decision_steps[-1] if decision_steps else period
+        raise SubmissionError(f"{at}: captions must come one per speaker decision, at steps {period}, "
+                              f"{2 * period}, ... {last}, in order; "
+                              + (f"step {wrong} is out of place" if wrong is not None else
+                                 f"got {len(got_steps)} of {len(decision_steps)}"))
+    try:
+        check_captions(cap["spec"], [c.get("text") for c in captions], len(captions), at)
+    except CaptionerError as exc:
+        raise SubmissionError(str(exc)) from None
 
 
 def first_disagreement(claimed: dict[str, Any] | None, record: dict[str, Any]) -> dict[str, Any] | None:

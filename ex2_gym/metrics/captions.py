@@ -138,12 +138,6 @@ def _diversity_from(na: int, nb: int, i: float) -> float:
     return float(min(max(1.0 - i / union, 0.0), 1.0))
 
 
-def categories_in_view(fractions: dict[str, float], threshold: float,
-                       categories: Sequence[str]) -> list[str]:
-    """The categories among ``categories`` whose pixel fraction exceeds ``threshold``."""
-    return [c for c in categories if fractions.get(c, 0.0) > threshold]
-
-
 @dataclass(frozen=True)
 class Caption:
     """One utterance: the step it was said at, its text, and the view's pixel fraction per

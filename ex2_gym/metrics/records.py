@@ -72,27 +72,33 @@ def parse_speech_records(data: Any, source: str = "<records>") -> list[EpisodeSp
         caps = ep.get("captions")
         if not isinstance(caps, list):
             raise RecordError(f"{where}: field 'captions' must be a list")
-        captions: list[Caption] = []
-        last = -1
-        for j, cap in enumerate(caps):
-            cw = f"{where}, captions[{j}]"
-            if not isinstance(cap, dict):
-                raise RecordError(f"{cw}: expected an object with 'step', 'text', 'category_fractions'")
-            step = cap.get("step")
-            if isinstance(step, bool) or not isinstance(step, int) or step < 0:
-                raise RecordError(f"{cw}: field 'step' must be a non-negative integer, got {step!r}")
-            if step <= last:
-                raise RecordError(f"{cw}: field 'step' is {step}, not after the previous caption's {last}")
-            last = step
-            text = cap.get("text")
-            if not isinstance(text, str):
-                raise RecordError(f"{cw}: field 'text' must be a string, got {type(text).__name__}")
-            if len(text) > MAX_CAPTION_CHARS:
-                raise RecordError(f"{cw}: field 'text' has {len(text):,} characters; a caption has at most "
-                                  f"{MAX_CAPTION_CHARS:,}")
-            captions.append(Caption(step, text, _fractions(cap.get("category_fractions"), cw)))
+        captions = _captions(caps, where)
         out.append(EpisodeSpeech(name, tuple(captions)))
     return out
+
+
+def _captions(caps: list[Any], where: str) -> list[Caption]:
+    """One episode's captions, their steps increasing."""
+    captions: list[Caption] = []
+    last = -1
+    for j, cap in enumerate(caps):
+        cw = f"{where}, captions[{j}]"
+        if not isinstance(cap, dict):
+            raise RecordError(f"{cw}: expected an object with 'step', 'text', 'category_fractions'")
+        step = cap.get("step")
+        if isinstance(step, bool) or not isinstance(step, int) or step < 0:
+            raise RecordError(f"{cw}: field 'step' must be a non-negative integer, got {step!r}")
+        if step <= last:
+            raise RecordError(f"{cw}: field 'step' is {step}, not after the previous caption's {last}")
+        last = step
+        text = cap.get("text")
+        if not isinstance(text, str):
+            raise RecordError(f"{cw}: field 'text' must be a string, got {type(text).__name__}")
+        if len(text) > MAX_CAPTION_CHARS:
+            raise RecordError(f"{cw}: field 'text' has {len(text):,} characters; a caption has at most "
+                              f"{MAX_CAPTION_CHARS:,}")
+        captions.append(Caption(step, text, _fractions(cap.get("category_fractions"), cw)))
+    return captions
 
 
 def _fractions(value: Any, where: str) -> dict[str, float]:

@@ -4,7 +4,7 @@ The paper (Table I) reports surprisal for every agent, the random one included, 
 yardstick cannot be the agent's own curiosity module. The reference model is a
 :class:`~ex2_gym.curiosity.RandomFeatures` φ (seed :data:`FEATURES_SEED`) and a
 :class:`~ex2_gym.curiosity.ForwardModel` trained once on random-agent transitions from the
-train houses (recipe: :func:`train_reference`, command ``python -m ex2_gym.metrics.surprisal``).
+train houses (recipe: :func:`train_reference`, command ``python benchmark/reference_surprisal.py`` from the checkout).
 Its weights ship in ``ex2_gym/metrics/reference/`` and are verified against
 :data:`REFERENCE_SHA256` before use; :data:`REFERENCE_VERSION` is written into every result.
 
@@ -223,9 +223,5 @@ def train_reference(episodes: int = 61, steps: int = 400, epochs: int = 20, seed
         "recipe": {"episodes": episodes, "steps": steps, "epochs": epochs, "seed": seed,
                    "agent": "uniform random", "houses": "train/00..train/60", "resolution": 84,
                    "optimizer": "Adam lr 1e-3 batch 256"},
-        "command": "python -m ex2_gym.metrics.surprisal"}, indent=1) + "\n")
+        "command": "python benchmark/reference_surprisal.py"}, indent=1) + "\n")
     return digest
-
-
-if __name__ == "__main__":
-    print(train_reference())

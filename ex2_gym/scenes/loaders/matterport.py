@@ -102,6 +102,14 @@ def parse_house(path: Path) -> House:
                                  "fields of Matterport3D's .house format ASCII 1.1") from None
     if not objects:
         raise SceneLoadError(f"{path}: no 'O' (object) records; expected an annotated house")
+    return _house(path, regions, surfaces, surface_points, categories, objects, segments)
+
+
+def _house(path: Path, regions: dict[int, tuple[str, tuple[float, float, float, float]]], surfaces: dict[int, int],
+           surface_points: dict[int, list[tuple[float, float]]], categories: dict[int, tuple[str, int]],
+           objects: dict[int, tuple[int, int]], segments: dict[int, int]) -> House:
+    """The house of a ``.house`` file's records: each object's category and region, each
+    region's type and footprint (its floor surface's polygon, else its bounding box)."""
     n_obj = max(objects) + 1
     table = []
     for i in range(n_obj):

@@ -54,6 +54,18 @@ def _read_mtl(path: Path) -> dict[str, tuple[float, float, float]]:
     return out
 
 
+def _face(tokens: list[str], n_verts: int) -> np.ndarray:
+    """An ``f`` statement's 0-based vertex indices (``v``, ``v/vt`` or ``v/vt/vn``; negative
+    indices count back from the last vertex read)."""
+    idx = []
+    for tok in tokens:
+        i = int(tok.split("/")[0])
+        idx.append(i - 1 if i > 0 else n_verts + i)
+    if len(idx) < 3:
+        raise ValueError("a face needs 3 vertices")
+    return np.asarray(idx, dtype=np.int64)
+
+
 def read_obj(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str], np.ndarray | None]:
     """``(vertices, triangles, face object (0 = none, k = names[k - 1]), names, face rgb or None)``."""
     try:
@@ -77,13 +89,7 @@ def read_obj(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str],
                 verts.append([float(t[1]), float(t[2]), float(t[3])])
                 vcols.append([float(x) for x in t[4:7]] if len(t) >= 7 else None)
             elif t[0] == "f":
-                idx = []
-                for tok in t[1:]:
-                    i = int(tok.split("/")[0])
-                    idx.append(i - 1 if i > 0 else len(verts) + i)
-                if len(idx) < 3:
-                    raise ValueError("a face needs 3 vertices")
-                polys.append(np.asarray(idx, dtype=np.int64))
+                polys.append(_face(t[1:], len(verts)))
                 poly_obj.append(current)
                 poly_mat.append(mat)
             elif t[0] in ("o", "g"):

@@ -191,9 +191,9 @@ def _episodes(args: argparse.Namespace, fail: Any) -> int:
     tmp.replace(args.out)
     where = ""
     if doc.get("scene_paths") == "relative":
-        from ex2_gym.bench.episodes import _split_index
+        from ex2_gym.bench.episodes import split_index
 
-        root = args.scene_root or os.path.commonpath([os.path.dirname(os.path.abspath(_split_index(n)[0]))
+        root = args.scene_root or os.path.commonpath([os.path.dirname(os.path.abspath(split_index(n)[0]))
                                                       for n in names])
         where = f"; its scenes are named relative to {root}: run it with ex2-bench --scene-root {root}"
     print(f"wrote {args.out}: {len(doc['episodes'])} episodes in {len(names)} scenes, "

@@ -1,0 +1,68 @@
+"""What ``ex2-bench`` and its subcommands share: names that become file names, ``KEY=VALUE``
+options, the round-robin subset of a set, the run folder's checks, and the error that ends a
+command with one line."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ex2_gym.bench.episodes import Episode
+
+
+class UsageError(ValueError):
+    """A bad argument, input file or run folder: the command prints the message as one line and exits 2."""
+
+
+#: Names that may become file names: row names, episode-set names.
+SAFE_NAME = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9._+-]*")
+
+
+def parse_options(pairs: list[str], flag: str = "--agent-option") -> dict[str, Any]:
+    """``KEY=VALUE`` pairs of an option flag as a dict: values read as JSON when they parse
+    (``true`` / ``false`` in any case as booleans), else kept as strings."""
+    out: dict[str, Any] = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise ValueError(f"{flag} {pair!r}: expected KEY=VALUE, e.g. modality=rgb")
+        if value.lower() in ("true", "false"):
+            out[key] = value.lower() == "true"
+            continue
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def round_robin(episodes: list[Episode]) -> list[Episode]:
+    """Episodes ordered #00 of every house, then #01 of every house, ... (stable)."""
+    rank: dict[str, int] = {}
+    keyed = []
+    for i, ep in enumerate(episodes):
+        k = rank.get(ep.scene, 0)
+        rank[ep.scene] = k + 1
+        keyed.append((k, i, ep))
+    return [ep for _, _, ep in sorted(keyed, key=lambda t: (t[0], t[1]))]
+
+
+def output_folder_problem(out: Path) -> str | None:
+    """Create the run folder ``out``; what is wrong with it (``None`` if it is usable)."""
+    if out.exists() and not out.is_dir():
+        return f"--out {str(out)!r} is a file; pass a folder (it is created if missing)"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".ex2-write-test{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        return f"--out {str(out)!r}: cannot write there ({exc.strerror}); pass a folder you can write to"
+    return None
+
+
+__all__ = ["SAFE_NAME", "UsageError", "output_folder_problem", "parse_options", "round_robin"]
