@@ -21,6 +21,22 @@ import sys
 from pathlib import Path
 
 
+def _pack(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """``ex2-captions pack``: a training checkpoint packed to carry to another machine."""
+    from baselines.captioners.training import TrainingError, pack_checkpoint
+
+    if args.out.resolve() == args.checkpoint.resolve():
+        parser.error(f"-o {str(args.out)!r} is the checkpoint being packed: packing drops Adam's moments and "
+                     "halves the weights' precision, so write the packed copy elsewhere")
+    try:
+        out = pack_checkpoint(args.checkpoint, args.out)
+    except TrainingError as exc:
+        parser.exit(2, f"ex2-captions: error: {exc}\n")
+    print(f"packed {args.checkpoint} ({args.checkpoint.stat().st_size / 1e6:.0f} MB) -> {out} "
+          f"({out.stat().st_size / 1e6:.0f} MB); the same training command resumes from it")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     from baselines.captioners.dataset import DEFAULT_PATH, DatasetError, build, load, write
 
@@ -64,15 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command in ("backbone", "regions", "train", "export"):
         return _train(parser, args)
     if args.command == "pack":
-        from baselines.captioners.training import TrainingError, pack_checkpoint
-
-        try:
-            out = pack_checkpoint(args.checkpoint, args.out)
-        except TrainingError as exc:
-            parser.exit(2, f"ex2-captions: error: {exc}\n")
-        print(f"packed {args.checkpoint} ({args.checkpoint.stat().st_size / 1e6:.0f} MB) -> {out} "
-              f"({out.stat().st_size / 1e6:.0f} MB); the same training command resumes from it")
-        return 0
+        return _pack(parser, args)
     if args.command == "evaluate":
         return _evaluate(parser, args)
     if args.command == "build":

@@ -55,6 +55,9 @@ def output_folder_problem(out: Path) -> str | None:
     """Create the run folder ``out``; what is wrong with it (``None`` if it is usable)."""
     if out.exists() and not out.is_dir():
         return f"--out {str(out)!r} is a file; pass a folder (it is created if missing)"
+    if out.is_dir() and not (out / "run.json").exists() and not (out / "records").is_dir() and any(out.iterdir()):
+        return (f"--out {str(out)!r} holds files but no run.json or records/, so it is not a run folder; pass a "
+                "new or empty folder (nothing in it was changed)")
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = out / f".ex2-write-test{os.getpid()}"

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import re
 from collections.abc import Sequence
@@ -228,6 +229,32 @@ def load_episode_set(name_or_path: str) -> tuple[dict[str, Any], list[Episode]]:
     return doc, check_episode_set(doc, where)
 
 
+#: The largest start coordinate (m) and heading (rad) a set may hold: far beyond any house.
+MAX_START_COORDINATE: Final[float] = 1e4
+MAX_START_YAW: Final[float] = 4 * math.pi
+
+
+def _episode(e: Any, where: str) -> Episode:
+    """One episode of a set file, every field strictly typed (an integer refuses ``1.7`` and
+    ``"40"``; coordinates are finite and within :data:`MAX_START_COORDINATE`)."""
+    if not isinstance(e, dict):
+        raise EpisodeSetError(f"{where}: expected an object with 'id', 'scene', 'start' and 'seed', got {e!r:.60}")
+    for key in ("id", "scene"):
+        if not isinstance(e.get(key), str) or not e[key]:
+            raise EpisodeSetError(f"{where}.{key}: expected a non-empty string, got {e.get(key)!r:.60}")
+    seed = e.get("seed")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
+        raise EpisodeSetError(f"{where}.seed: expected an integer in 0..2**32-1, got {seed!r:.60}")
+    start = e.get("start")
+    if not isinstance(start, list) or len(start) != 3 or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in start):
+        raise EpisodeSetError(f"{where}.start: expected [x, y, yaw], three finite numbers, got {start!r:.80}")
+    if max(abs(start[0]), abs(start[1])) > MAX_START_COORDINATE or abs(start[2]) > MAX_START_YAW:
+        raise EpisodeSetError(f"{where}.start: {start!r:.80} is out of range (|x|, |y| <= {MAX_START_COORDINATE:g} m, "
+                              f"|yaw| <= 4 pi rad)")
+    return Episode(e["id"], e["scene"], (float(start[0]), float(start[1]), float(start[2])), seed)
+
+
 def check_episode_set(doc: Any, where: str) -> list[Episode]:
     """The episodes of set document ``doc`` after every check; ``where`` names it in errors."""
     if not isinstance(doc, dict) or doc.get("format") != EPISODE_SET_FORMAT or \
@@ -250,11 +277,7 @@ def check_episode_set(doc: Any, where: str) -> list[Episode]:
         raise EpisodeSetError(f"{where}: checksum mismatch: the set was edited; restore the file "
                               "or draw a new set with a new name")
     assert isinstance(eps, list)  # the checksum above needs the list
-    try:
-        episodes = [Episode(str(e["id"]), str(e["scene"]), tuple(float(v) for v in e["start"]),  # type: ignore[arg-type]
-                            int(e["seed"])) for e in eps]
-    except (KeyError, TypeError, ValueError) as exc:
-        raise EpisodeSetError(f"{where}: malformed episode ({exc})") from None
+    episodes = [_episode(e, f"{where}: episodes[{k}]") for k, e in enumerate(eps)]
     if len({e.id for e in episodes}) != len(episodes):
         raise EpisodeSetError(f"{where}: two episodes share an id; draw the set again")
     if doc.get("scene_paths") == "relative":

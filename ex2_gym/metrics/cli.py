@@ -40,6 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.profit_threshold is not None and not -1.0 <= args.profit_threshold <= 1.0:
         parser.error(f"--profit-threshold {args.profit_threshold}: expected a cosine in [-1, 1]")
+    if args.out is not None and args.out.resolve() == args.records.resolve():
+        parser.error(f"-o {str(args.out)!r} is the speech records being scored; write the scores to another file")
     scoring = CaptionScoring() if args.categories == "speaker" else CaptionScoring.all_objects()
     if args.profit_threshold is not None:
         scoring = CaptionScoring(scoring.categories, scoring.thresholds, args.profit_threshold)

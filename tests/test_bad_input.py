@@ -1,0 +1,60 @@
+"""Bad input gets one clear line naming the file or argument, its value and the fix, and no
+output destroys an input (issue 32)."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import pytest
+
+from ex2_gym.bench.episodes import EpisodeSetError, check_episode_set, finish_set, load_episode_set
+
+
+def _set_with(edit):
+    doc, _ = load_episode_set("mini")
+    body = copy.deepcopy({k: v for k, v in doc.items() if k not in ("format", "version", "checksum")})
+    edit(body["episodes"][1])
+    return finish_set(body)  # a correct checksum: the field itself must be refused
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda e: e.update(seed=1.7), "episodes[1].seed: expected an integer in 0..2**32-1, got 1.7"),
+    (lambda e: e.update(seed="40"), "episodes[1].seed: expected an integer in 0..2**32-1, got '40'"),
+    (lambda e: e.update(seed=True), "episodes[1].seed: expected an integer"),
+    (lambda e: e["start"].__setitem__(2, 1e30), "is out of range (|x|, |y| <= 10000 m, |yaw| <= 4 pi rad)"),
+    (lambda e: e["start"].__setitem__(0, float("nan")), "episodes[1].start: expected [x, y, yaw], three finite"),
+    (lambda e: e.update(start=[1, 2]), "episodes[1].start: expected [x, y, yaw]"),
+    (lambda e: e.update(scene=""), "episodes[1].scene: expected a non-empty string"),
+    (lambda e: e.pop("id"), "episodes[1].id: expected a non-empty string, got None"),
+])
+def test_episode_set_fields_are_strictly_typed(tmp_path, edit, message):
+    doc = json.loads(json.dumps(_set_with(edit)))  # as read back from a file
+    with pytest.raises(EpisodeSetError) as err:
+        check_episode_set(doc, "my-set.json")
+    assert str(err.value).startswith("my-set.json: ") and message in str(err.value)
+
+
+def test_an_output_never_replaces_an_input(tmp_path, capsys):
+    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.metrics.cli import main as score_captions
+
+    mine = tmp_path / "mine"  # the user's own folder, not a run
+    mine.mkdir()
+    (mine / "table.md").write_text("my notes")
+    with pytest.raises(SystemExit):
+        bench(["--agent", "baselines.random", "--split", "mini", "--out", str(mine)])
+    assert "holds files but no run.json or records/" in capsys.readouterr().err
+    assert (mine / "table.md").read_text() == "my notes" and sorted(p.name for p in mine.iterdir()) == ["table.md"]
+    records = tmp_path / "speech.json"
+    records.write_text("{}")
+    with pytest.raises(SystemExit):
+        score_captions([str(records), "-o", str(records)])
+    assert "is the speech records being scored" in capsys.readouterr().err and records.read_text() == "{}"
+    from baselines.captioners.cli import main as captions
+
+    ckpt = tmp_path / "checkpoint.pt"
+    ckpt.write_bytes(b"not touched")
+    with pytest.raises(SystemExit):
+        captions(["pack", str(ckpt), "-o", str(ckpt)])
+    assert "is the checkpoint being packed" in capsys.readouterr().err and ckpt.read_bytes() == b"not touched"
