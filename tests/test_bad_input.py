@@ -58,3 +58,20 @@ def test_an_output_never_replaces_an_input(tmp_path, capsys):
     with pytest.raises(SystemExit):
         captions(["pack", str(ckpt), "-o", str(ckpt)])
     assert "is the checkpoint being packed" in capsys.readouterr().err and ckpt.read_bytes() == b"not touched"
+
+
+def test_an_agent_that_never_returns_ends_the_run_with_a_message(tmp_path, monkeypatch, capsys):
+    from ex2_gym.bench.cli import main as bench
+
+    (tmp_path / "stuck_agent.py").write_text(
+        "import time\n\nclass A:\n    def reset(self, seed):\n        self.t = 0\n"
+        "    def act(self, observation, info):\n        self.t += 1\n"
+        "        while self.t == 3:\n            time.sleep(0.05)\n        return 0\n\n"
+        "def make_agent():\n    return A()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(SystemExit) as stop:
+        bench(["--agent", "stuck_agent", "--split", "mini", "--episodes", "1", "--step-timeout", "1",
+               "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "Traceback" not in err
+    assert "agent 'stuck_agent''s act() at step 2 of test/00#00 did not return within 1 s (--step-timeout)" in err

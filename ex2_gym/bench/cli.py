@@ -73,6 +73,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--device", default="auto",
                         help="where the agents' networks and the reference model run: auto (a CUDA GPU when "
                              "torch sees one), cpu, cuda or cuda:N; the renderer stays on the CPU")
+    parser.add_argument("--step-timeout", type=float, default=60.0, metavar="SECONDS",
+                        help="end the run when one call of the agent's act (or the captioner's describe) takes "
+                             "longer (default 60; 0: no limit)")
     parser.add_argument("--out", type=Path, default=None, help="run folder")
     parser.add_argument("--name", default=None, help="row name in tables (default from the agent)")
     parser.add_argument("--leaderboard", action="store_true", help="publish to benchmark/results and leaderboard.md")
@@ -95,6 +98,8 @@ def _check_counts(args: argparse.Namespace) -> None:
         raise UsageError(f"--speaker-period {args.speaker_period}: expected a positive number of steps")
     if args.episodes is not None and args.episodes < 1:
         raise UsageError(f"--episodes {args.episodes}: expected at least 1")
+    if not args.step_timeout >= 0:  # NaN too
+        raise UsageError(f"--step-timeout {args.step_timeout}: expected seconds >= 0 (0: no limit)")
     if args.name is not None and not SAFE_NAME.fullmatch(args.name):
         raise UsageError(f"--name {args.name!r}: use letters, digits, '.', '_', '-' and '+' only (it names files), "
                          "e.g. --name my-agent")
@@ -212,7 +217,7 @@ def _run(args: argparse.Namespace) -> int:
     spec = RunSpec(args.agent, options, {"name": doc["name"], "checksum": doc["checksum"]}, doc["steps"],
                    scene_format=doc.get("scene_format"), scene_options=doc.get("scene_options") or {},
                    captioner=args.captioner, captioner_options=cap_options, speaker_period=args.speaker_period,
-                   scene_root=scene_root, device=device)
+                   scene_root=scene_root, device=device, step_timeout=args.step_timeout)
     run_meta = {"agent": args.agent, "agent_options": options, "episode_set": spec.episode_set,
                 "steps": spec.steps, "resolution": spec.resolution}
     if args.captioner:

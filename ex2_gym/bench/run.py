@@ -12,6 +12,7 @@ import math
 import os
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -41,6 +42,7 @@ class RunSpec:
     scene_root: str | None = None  # the folder a set's relative scene names are joined to
     replay: Replay | None = None  # replay a submission instead of running the agent
     device: str = "cpu"  # where the networks run (ex2_gym.device); not recorded: records are the same
+    step_timeout: float = 60.0  # seconds an agent's act (or a captioner's describe) call may take; 0: none
 
     def scene_location(self, scene: str) -> str:
         """Where an episode's ``scene`` loads from (``scene_root`` joined, for relative names)."""
@@ -84,6 +86,34 @@ _worker: dict[str, Any] = {}
 
 class EpisodeFailedError(RuntimeError):
     """An episode of the run failed: names the episodes, the agent and the cause."""
+
+
+class StepTimeoutError(RuntimeError):
+    """An agent's or a captioner's call ran past ``RunSpec.step_timeout``."""
+
+
+@contextmanager
+def time_limit(seconds: float, what: str) -> Iterator[None]:
+    """Raise :class:`StepTimeoutError` naming ``what`` if the block runs past ``seconds`` (0 or
+    less: no limit). A real-time interval timer (``SIGALRM``); where none is available (off the
+    main thread, or off POSIX) the block runs without a limit."""
+    import signal
+    import threading
+
+    if seconds <= 0 or not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def expired(signum: int, frame: Any) -> None:
+        raise StepTimeoutError(f"{what} did not return within {seconds:g} s (--step-timeout)")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 def _die_with_parent() -> None:
@@ -248,7 +278,10 @@ def _caption(eps: list[_Episode], spec: RunSpec, captioner: Any) -> None:
             e.decisions[-1]["category_fractions"] = fractions
         return
     try:
-        texts = captioner.describe([v for v, _ in pairs])
+        with time_limit(spec.step_timeout, f"captioner {spec.captioner!r}'s describe() at {where}"):
+            texts = captioner.describe([v for v, _ in pairs])
+    except StepTimeoutError:
+        raise
     except Exception as exc:
         raise RuntimeError(f"captioner {spec.captioner!r} raised {type(exc).__name__} at {where}: {exc}") from exc
     for e, text, (_, fractions) in zip(eps, check_captions(str(spec.captioner), texts, len(eps), where), pairs):
@@ -335,8 +368,11 @@ def run_batch(episodes: list[Episode], out: Path | None) -> list[dict[str, Any]]
     elif replay is None:
         for agent, episode in zip(agents, episodes):
             agent.reset(episode.seed)
+    ids = ", ".join(e.id for e in episodes)
     for t in range(spec.steps):
-        acts = _actions(t, eps, agents, spec, batched, privileged)
+        with time_limit(0 if replay is not None else spec.step_timeout,
+                        f"agent {spec.agent!r}'s act() at step {t} of {ids}"):
+            acts = _actions(t, eps, agents, spec, batched, privileged)
         for e, a in zip(eps, acts):
             e.step(_check_action(a, spec, t, e.episode), t, spec, ref)
         captioner = _worker["captioner"]
