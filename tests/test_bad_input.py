@@ -75,3 +75,13 @@ def test_an_agent_that_never_returns_ends_the_run_with_a_message(tmp_path, monke
     err = capsys.readouterr().err
     assert stop.value.code == 2 and "Traceback" not in err
     assert "agent 'stuck_agent''s act() at step 2 of test/00#00 did not return within 1 s (--step-timeout)" in err
+
+
+def test_a_ray_address_where_nothing_listens_is_a_clear_error(tmp_path, capsys):
+    from ex2_gym.bench.cli import main as bench
+
+    with pytest.raises(SystemExit) as stop:
+        bench(["--agent", "baselines.random", "--split", "mini", "--backend", "ray", "--ray-address", "127.0.0.1:1",
+               "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "--ray-address '127.0.0.1:1': no Ray head answers there" in err

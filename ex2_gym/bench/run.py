@@ -493,6 +493,30 @@ def run_episodes_here(spec: RunSpec, episodes: list[Episode], out: Path, batch: 
         torch.set_num_threads(threads)
 
 
+#: Seconds to wait for a Ray cluster's head to accept a connection before giving up.
+RAY_CONNECT_TIMEOUT: float = 15.0
+
+
+def check_ray_address(address: str | None, timeout: float = RAY_CONNECT_TIMEOUT) -> None:
+    """Fail fast, naming the address, when a Ray head given as ``HOST:PORT`` (or
+    ``ray://HOST:PORT``) accepts no connection within ``timeout`` s: Ray itself retries for
+    as long as the cluster takes to come up. ``None``, ``auto`` and ``local`` are Ray's to resolve."""
+    import socket
+
+    if not address or address in ("auto", "local"):
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit():
+        raise EpisodeFailedError(f"--ray-address {address!r}: expected HOST:PORT (e.g. 10.0.0.5:6379), "
+                                 "ray://HOST:PORT, auto or local")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise EpisodeFailedError(f"--ray-address {address!r}: no Ray head answers there within {timeout:g} s "
+                                 f"({exc.strerror or exc}); start it with 'ray start --head', or pass the "
+                                 "address it printed") from None
+
+
 def run_episodes_ray(spec: RunSpec, episodes: list[Episode], out: Path, workers: int = 1, batch: int = 8,
                      address: str | None = None) -> Iterator[dict[str, Any]]:
     """The Ray backend: ``workers`` actors (one CPU each) anywhere in the cluster at
@@ -511,6 +535,7 @@ def run_episodes_ray(spec: RunSpec, episodes: list[Episode], out: Path, workers:
 
     started = not ray.is_initialized()
     if started:
+        check_ray_address(address or os.environ.get("RAY_ADDRESS"))
         env_vars = {"OMP_NUM_THREADS": "1"}
         added = plugin_search_path()  # an agent found in the current folder or given as a file
         if added:
