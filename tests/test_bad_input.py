@@ -85,3 +85,27 @@ def test_a_ray_address_where_nothing_listens_is_a_clear_error(tmp_path, capsys):
                "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err
     assert stop.value.code == 2 and "--ray-address '127.0.0.1:1': no Ray head answers there" in err
+
+
+def test_deep_json_corrupt_gzip_and_bad_unicode_are_the_projects_own_errors(tmp_path):
+    import gzip
+
+    from ex2_gym.bench.records import EpisodeRecordError, read_record
+    from ex2_gym.bench.submission import SubmissionError, read_submission
+    from ex2_gym.captioning import CaptionerError, check_captions
+    from ex2_gym.metrics.records import RecordError, load_speech_records
+
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 100_000 + "]" * 100_000)
+    for read, error in ((lambda p: load_episode_set(str(p)), EpisodeSetError), (read_submission, SubmissionError),
+                        (load_speech_records, RecordError), (read_record, EpisodeRecordError)):
+        with pytest.raises(error, match=r"deep\.json"):
+            read(deep)
+    packed = bytearray(gzip.compress(json.dumps({"format": "ex2-submission", "pad": "x" * 5000}).encode()))
+    packed[len(packed) // 2] ^= 0xFF  # one flipped byte
+    sub = tmp_path / "flipped.ex2sub"
+    sub.write_bytes(bytes(packed))
+    with pytest.raises(SubmissionError, match=r"flipped\.ex2sub: not a readable submission"):
+        read_submission(sub)
+    with pytest.raises(CaptionerError, match="not valid Unicode"):
+        check_captions("my.captioner", ["a chair \ud800"], 1, "step 20 of test/00#00")

@@ -226,6 +226,8 @@ def load_episode_set(name_or_path: str) -> tuple[dict[str, Any], list[Episode]]:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise EpisodeSetError(f"{where}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise EpisodeSetError(f"{where}: JSON nested too deeply to be an episode set") from None
     return doc, check_episode_set(doc, where)
 
 

@@ -67,10 +67,13 @@ def matches_episode(doc: dict[str, Any], episode: Any, spec: dict[str, Any]) -> 
 def read_record(path: Path) -> dict[str, Any]:
     try:
         doc = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise EpisodeRecordError(
-            f"{path}: corrupt episode record ({exc}); delete the file to run that episode again"
+            f"{path}: corrupt episode record ({type(exc).__name__}: {exc}); delete the file to run that episode again"
         ) from None
+    except OSError as exc:
+        raise EpisodeRecordError(f"{path}: cannot read the episode record ({exc.strerror}); rerun the same command "
+                                 "to record that episode again") from None
     if not isinstance(doc, dict) or doc.get("format") != RECORD_FORMAT:
         raise EpisodeRecordError(f"{path}: field 'format' must be {RECORD_FORMAT!r}; delete the file to rerun it")
     if doc.get("version") not in READABLE_VERSIONS:

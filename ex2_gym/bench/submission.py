@@ -32,6 +32,7 @@ import gzip
 import hashlib
 import json
 import math
+import zlib
 from pathlib import Path
 from typing import Any, Final
 
@@ -126,7 +127,7 @@ def read_submission(path: Path) -> tuple[dict[str, Any], str]:
     try:
         text = gzip.decompress(raw) if raw[:2] == b"\x1f\x8b" else raw
         doc = json.loads(text)
-    except (OSError, EOFError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except (OSError, EOFError, zlib.error, json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise SubmissionError(f"{path}: not a readable submission (truncated, or not JSON: {exc}); pack the run "
                               "again with ex2-bench submit") from None
     return doc, hashlib.sha256(raw).hexdigest()

@@ -112,6 +112,11 @@ def check_captions(spec: str, captions: object, n: int, where: str) -> list[str]
         if len(text) > MAX_CAPTION_CHARS:
             raise CaptionerError(f"captioner {spec!r} returned a caption of {len(text):,} characters at {where} "
                                  f"({text[:40]!r}...); a caption has at most {MAX_CAPTION_CHARS:,}")
+        try:
+            text.encode("utf-8")
+        except UnicodeEncodeError:
+            raise CaptionerError(f"captioner {spec!r} returned a caption that is not valid Unicode ({text!r:.60}, a "
+                                 f"lone surrogate) at {where}; nothing of it was recorded") from None
     return list(captions)
 
 

@@ -134,6 +134,8 @@ def load_speech_records(path: str | os.PathLike[str]) -> list[EpisodeSpeech]:
         raise RecordError(f"{path}: cannot read it ({exc.strerror})") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise RecordError(f"{path}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise RecordError(f"{path}: JSON nested too deeply to be speech records") from None
     return parse_speech_records(data, str(path))
 
 
