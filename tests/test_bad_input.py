@@ -109,3 +109,36 @@ def test_deep_json_corrupt_gzip_and_bad_unicode_are_the_projects_own_errors(tmp_
         read_submission(sub)
     with pytest.raises(CaptionerError, match="not valid Unicode"):
         check_captions("my.captioner", ["a chair \ud800"], 1, "step 20 of test/00#00")
+
+
+@pytest.fixture(scope="module")
+def one_record(tmp_path_factory):
+    """A real 40-step record of the random agent."""
+    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.bench.episodes import draw_episode_set
+
+    root = tmp_path_factory.mktemp("rec")
+    (root / "set.json").write_text(json.dumps(draw_episode_set("r", "val", per_house=1, houses=1, seed=2, steps=40)))
+    assert bench(["--agent", "baselines.random", "--split", str(root / "set.json"), "--out", str(root / "run")]) == 0
+    return next((root / "run" / "records").glob("*.json"))
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda r: r["area_seen"].__setitem__(-1, 9999.0), "'area_seen' ends at 9999.0 m² but the steps' 'new_area'"),
+    (lambda r: r.update(area_seen=[r["area_seen"][-1] + 1, r["area_seen"][-1]]), "areas (m² >= 0) that never shrink"),
+    (lambda r: r.update(objects_seen=500), "'objects_seen' 500 must be between 0 and 'objects_total'"),
+    (lambda r: r["surprisal"].__setitem__(3, float("nan")), "field 'surprisal' holds nan"),
+    (lambda r: r["poses"].__setitem__(3, [0.0, "x", 0.0]), "field 'poses' must hold [x, y, yaw]"),
+    (lambda r: r.update(collisions=-1), "'collisions' -1 must be between 0 and the 40 steps"),
+])
+def test_a_record_edited_by_hand_is_refused_on_resume(tmp_path, one_record, edit, message):
+    from ex2_gym.bench.records import EpisodeRecordError, read_record
+
+    rec = json.loads(one_record.read_text())
+    edit(rec)
+    path = tmp_path / one_record.name
+    path.write_text(json.dumps(rec))
+    with pytest.raises(EpisodeRecordError) as err:
+        read_record(path)
+    assert str(err.value).startswith(str(path)) and message in str(err.value)
+    assert "delete the file to run that episode again" in str(err.value)

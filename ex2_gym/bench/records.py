@@ -26,7 +26,9 @@ Records are written atomically, so a record on disk is complete or absent.
 
 from __future__ import annotations
 
+import itertools
 import json
+import math
 from pathlib import Path
 from typing import Any, Final
 
@@ -38,6 +40,11 @@ _REQUIRED: Final[dict[str, type | tuple[type, ...]]] = {
     "reference": str, "steps": int, "actions": str, "poses": list, "collisions": int,
     "area_seen": list, "surprisal": list, "objects_seen": int, "objects_total": int,
 }
+
+
+#: The most floor one view can show: a 90° field of view to the 10 m depth limit (10 × 20 / 2 m²).
+#: ``area_seen`` ends at the first view's area plus every step's ``new_area``.
+FIRST_VIEW_MAX_AREA: Final[float] = 100.0
 
 
 class EpisodeRecordError(ValueError):
@@ -87,6 +94,7 @@ def read_record(path: Path) -> dict[str, Any]:
             len(doc["poses"]) != doc["steps"] or set(doc["actions"]) - set("012"):
         raise EpisodeRecordError(f"{path}: 'actions', 'poses' and 'surprisal' must each hold 'steps' "
                                  f"({doc['steps']}) entries; delete the file to run that episode again")
+    _check_values(path, doc)
     if doc["version"] >= 2:
         _check_decisions(path, doc)
     if doc["version"] >= 3:
@@ -95,7 +103,38 @@ def read_record(path: Path) -> dict[str, Any]:
                 isinstance(a, (int, float)) and not isinstance(a, bool) and 0.0 <= a < 1e6 for a in new):
             raise EpisodeRecordError(f"{path}: a version-3 record needs 'new_area', one area in m² (≥ 0) per step "
                                      f"({doc['steps']}); delete the file to run that episode again")
+        first_view = (doc["area_seen"][-1] if doc["area_seen"] else 0.0) - sum(new)
+        if not -1e-3 <= first_view <= FIRST_VIEW_MAX_AREA:
+            raise EpisodeRecordError(
+                f"{path}: 'area_seen' ends at {doc['area_seen'][-1] if doc['area_seen'] else 0.0!r} m² but the "
+                f"steps' 'new_area' add up to {sum(new):.2f} m² (the first view can add at most "
+                f"{FIRST_VIEW_MAX_AREA:g} m²); delete the file to run that episode again")
     return doc
+
+
+def _finite(v: Any, low: float = -math.inf) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= low
+
+
+def _check_values(path: Path, doc: dict[str, Any]) -> None:
+    """What a record's numbers can be: what the runner writes, so that a record edited by hand
+    (or damaged) is refused on resume instead of reported as it is."""
+    fix = "; delete the file to run that episode again"
+    if not all(_finite(v, 0.0) for v in doc["surprisal"]):
+        bad = next(v for v in doc["surprisal"] if not _finite(v, 0.0))
+        raise EpisodeRecordError(f"{path}: field 'surprisal' holds {bad!r}; expected finite values >= 0{fix}")
+    if not all(isinstance(p, list) and len(p) == 3 and all(_finite(v) for v in p) for p in doc["poses"]):
+        raise EpisodeRecordError(f"{path}: field 'poses' must hold [x, y, yaw] of finite numbers per step{fix}")
+    area = doc["area_seen"]
+    if not all(_finite(a, 0.0) for a in area) or any(b < a for a, b in itertools.pairwise(area)):
+        raise EpisodeRecordError(f"{path}: field 'area_seen' must be finite areas (m² >= 0) that never shrink{fix}")
+    seen, total = doc["objects_seen"], doc["objects_total"]
+    if isinstance(seen, bool) or isinstance(total, bool) or not 0 <= seen <= total:
+        raise EpisodeRecordError(f"{path}: 'objects_seen' {seen!r} must be between 0 and 'objects_total' "
+                                 f"{total!r}{fix}")
+    if isinstance(doc["collisions"], bool) or not 0 <= doc["collisions"] <= doc["steps"]:
+        raise EpisodeRecordError(f"{path}: 'collisions' {doc['collisions']!r} must be between 0 and the "
+                                 f"{doc['steps']} steps{fix}")
 
 
 def _check_decisions(path: Path, doc: dict[str, Any]) -> None:
@@ -108,11 +147,14 @@ def _check_decisions(path: Path, doc: dict[str, Any]) -> None:
         ok = (isinstance(d, dict) and isinstance(d.get("step"), int) and 0 < d["step"] <= doc["steps"]
               and isinstance(d.get("objects"), int) and isinstance(d.get("depth"), (int, float)))
         if ok and captioned:
-            ok = isinstance(d.get("text"), str) and isinstance(d.get("category_fractions"), dict)
+            fr = d.get("category_fractions")
+            ok = isinstance(d.get("text"), str) and isinstance(fr, dict) and all(
+                _finite(v, 0.0) and v <= 1.0 for v in fr.values()) and sum(fr.values()) <= 1.0 + 1e-3
         if not ok:
             raise EpisodeRecordError(f"{path}: decision {k} ({d!r:.80}) must have an integer 'step' in "
                                      f"1..{doc['steps']}, 'objects' and 'depth'"
-                                     + (", 'text' and 'category_fractions'" if captioned else "")
+                                     + (", 'text' and 'category_fractions' (shares of the view in [0, 1], "
+                                        "adding up to at most 1)" if captioned else "")
                                      + "; delete the file to run that episode again")
 
 
