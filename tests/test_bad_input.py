@@ -142,3 +142,18 @@ def test_a_record_edited_by_hand_is_refused_on_resume(tmp_path, one_record, edit
         read_record(path)
     assert str(err.value).startswith(str(path)) and message in str(err.value)
     assert "delete the file to run that episode again" in str(err.value)
+
+
+def test_a_worker_that_dies_is_reported_with_how_it_ended(tmp_path, monkeypatch, capsys):
+    from ex2_gym.bench.cli import main as bench
+
+    (tmp_path / "dying_agent.py").write_text(
+        "import os\n\nclass A:\n    def reset(self, seed):\n        self.t = 0\n"
+        "    def act(self, observation, info):\n        self.t += 1\n        if self.t == 3:\n            os._exit(7)\n"
+        "        return 0\n\ndef make_agent():\n    return A()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))  # spawned workers get the same sys.path
+    with pytest.raises(SystemExit) as stop:
+        bench(["--agent", "dying_agent", "--split", "mini", "--episodes", "2", "--workers", "2", "--batch", "1",
+               "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "a worker process of agent 'dying_agent' died (exit code 7)" in err

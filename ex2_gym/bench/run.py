@@ -430,16 +430,15 @@ def run_episodes(spec: RunSpec, episodes: list[Episode], out: Path, workers: int
     finished = False
     try:
         jobs = {pool.submit(run_batch, b, out): b for b in batches(episodes, batch)}
+        done = 0
         for fut in as_completed(jobs):
             try:
                 summaries = fut.result()
             except BrokenProcessPool:
-                raise EpisodeFailedError(
-                    f"a worker process of agent {spec.agent!r} died (at start-up: importing or building the agent "
-                    "or the captioner failed, or it ran out of memory); run one episode with --workers 1 to see "
-                    "the cause") from None
+                raise EpisodeFailedError(_died(spec, pool, done, out)) from None
             except Exception as exc:  # the first failing batch stops the run; finished records stay
                 raise _failed(spec, jobs[fut], out, exc) from None
+            done += len(summaries)
             yield from summaries
         finished = True
     finally:
@@ -450,6 +449,27 @@ def run_episodes(spec: RunSpec, episodes: list[Episode], out: Path, workers: int
             pool.shutdown(wait=False, cancel_futures=True)
             for proc in procs:
                 proc.terminate()
+
+
+def _died(spec: RunSpec, pool: ProcessPoolExecutor, done: int, out: Path) -> str:
+    """What to say when a worker process died (a crash in native code, ``os._exit``, a kill,
+    running out of memory): how it ended, and whether any episode had finished before."""
+    import signal
+
+    codes = [p.exitcode for p in (getattr(pool, "_processes", None) or {}).values()
+             if p.exitcode not in (None, 0)]
+    how = ""
+    if codes:
+        code = codes[0]
+        how = f" (killed by {signal.Signals(-code).name})" if code < 0 and -code in signal.valid_signals() else \
+            f" (exit code {code})"
+    if done == 0:
+        return (f"a worker process of agent {spec.agent!r} died{how} before any episode finished: at start-up "
+                "(importing or building the agent or the captioner) or in its first episodes; run one episode "
+                "with --workers 1 to see the cause")
+    return (f"a worker process of agent {spec.agent!r} died{how} in the middle of the run ({done} episodes had "
+            f"finished; their records in {out} are kept): a crash in native code, os._exit, a kill or running out "
+            "of memory; rerun the same command to resume")
 
 
 def _cause(exc: BaseException) -> str:
