@@ -27,6 +27,7 @@ import argparse
 import csv
 import hashlib
 import json
+import math
 import os
 import shlex
 import sys
@@ -88,6 +89,23 @@ class Args:
     ``cpu``, ``cuda`` or ``cuda:N``; the envs stay on the CPU. A run may resume on another device"""
 
 
+def _number_problem(args: Args) -> str | None:
+    """What is wrong with the numeric arguments (counts, discount, step size, warm-up), or None."""
+    for name in ("steps", "n_envs", "n_steps", "n_epochs", "batch_size", "checkpoint_every", "resolution"):
+        if getattr(args, name) <= 0:
+            return f"--{name.replace('_', '-')} {getattr(args, name)}: expected a positive integer"
+    if not 0.0 < args.gamma <= 1.0:
+        return f"--gamma {args.gamma}: expected a discount in (0, 1]"
+    if not (math.isfinite(args.learning_rate) and args.learning_rate > 0):
+        return f"--learning-rate {args.learning_rate}: expected a positive step size"
+    if not math.isfinite(args.ent_coef) or args.ent_coef < 0:
+        return f"--ent-coef {args.ent_coef}: expected a finite coefficient >= 0"
+    if args.warmup_steps < 0:
+        return (f"--warmup-steps {args.warmup_steps}: expected a number of steps >= 0 (the {args.recipe} recipe's "
+                "warm-up fits the curiosity module's statistics before training)")
+    return None
+
+
 def parse_args(argv: list[str] | None = None) -> Args:
     parser = argparse.ArgumentParser(prog="ex2-train", description=__doc__.split("\n\n")[0])
     for f in fields(Args):
@@ -107,9 +125,9 @@ def parse_args(argv: list[str] | None = None) -> Args:
         parser.error(f"--agent {args.agent} uses --modality rgbd (eX²'s inputs)")
     if args.agent == "coverage" and args.curiosity_options:
         parser.error("--curiosity-options: --agent coverage trains on the coverage reward and has no curiosity module")
-    for name in ("steps", "n_envs", "n_steps", "n_epochs", "batch_size", "checkpoint_every", "resolution"):
-        if getattr(args, name) <= 0:
-            parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: expected a positive integer")
+    problem = _number_problem(args)
+    if problem:
+        parser.error(problem)
     if args.export_only and not args.export:
         parser.error("--export-only needs --export PATH (where to write the snapshot's policy)")
     if args.recipe not in RECIPES:
@@ -160,8 +178,11 @@ def curiosity_config(args: Args):  # type: ignore[no-untyped-def]
                 values[key] = raw.lower() == "true"
             else:
                 values[key] = type(default)(raw)
+                if isinstance(values[key], float) and not math.isfinite(values[key]):
+                    raise ValueError
         except ValueError:
-            raise ValueError(f"--curiosity-options {pair!r}: {raw!r} is not a {type(default).__name__}") from None
+            kind = "finite number" if isinstance(default, float) else type(default).__name__
+            raise ValueError(f"--curiosity-options {pair!r}: {raw!r} is not a {kind}") from None
     return CuriosityConfig(**values)
 
 

@@ -157,3 +157,17 @@ def test_a_worker_that_dies_is_reported_with_how_it_ended(tmp_path, monkeypatch,
                "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err
     assert stop.value.code == 2 and "a worker process of agent 'dying_agent' died (exit code 7)" in err
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--gamma", "2"], "--gamma 2.0: expected a discount in (0, 1]"),
+    (["--warmup-steps", "-5"], "--warmup-steps -5: expected a number of steps >= 0"),
+    (["--curiosity-options", "penalty=nan"], "'nan' is not a finite number"),
+    (["--learning-rate", "inf"], "--learning-rate inf: expected a positive step size"),
+])
+def test_ex2_train_refuses_numbers_out_of_range(args, message, capsys):
+    from baselines.train import parse_args
+
+    with pytest.raises(SystemExit):
+        parse_args(["--agent", "ex2", *args])
+    assert message in capsys.readouterr().err
