@@ -182,8 +182,14 @@ def _episodes(args: argparse.Namespace, fail: Any) -> int:
         return fail("--per-scene and --steps must be at least 1")
     if args.out.exists():
         return fail(f"{args.out} exists; an episode set is never overwritten (pass another -o)")
+    from ex2_gym.bench.episodes import SET_NAME
+
+    set_name = args.name or args.out.stem
+    if not SET_NAME.fullmatch(set_name):
+        return fail(f"--name {set_name!r}: a set's name names output folders, so it must use letters, digits, '.', "
+                    "'_' and '-' only (e.g. --name my-scans)")
     names = [n for s in args.scenes for n in resolve_scene_names(s, args.format)]
-    doc = draw_scene_episodes(args.name or args.out.stem, names, args.per_scene, args.seed, args.steps,
+    doc = draw_scene_episodes(set_name, names, args.per_scene, args.seed, args.steps,
                               format=args.format, scene_options=_options(args), scene_root=args.scene_root)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = args.out.with_name(args.out.name + ".tmp")

@@ -171,3 +171,14 @@ def test_ex2_train_refuses_numbers_out_of_range(args, message, capsys):
     with pytest.raises(SystemExit):
         parse_args(["--agent", "ex2", *args])
     assert message in capsys.readouterr().err
+
+
+def test_a_set_is_never_written_under_a_name_its_readers_refuse(tmp_path, capsys):
+    from ex2_gym.bench.episodes import draw_episode_set
+    from ex2_gym.scene_cli import main as scene
+
+    assert scene(["episodes", "test/00", "--name", "../../x", "-o", str(tmp_path / "x.json")]) == 2
+    assert "--name '../../x': a set's name names output folders" in capsys.readouterr().err
+    assert not (tmp_path / "x.json").exists()
+    with pytest.raises(EpisodeSetError, match="set name 'a/b'"):
+        draw_episode_set("a/b", "val", per_house=1, houses=1, seed=0, steps=10)

@@ -44,6 +44,8 @@ EPISODE_SET_FORMAT: Final[str] = "ex2-episode-set"
 EPISODE_SET_VERSION: Final[int] = 2
 READABLE_VERSIONS: Final[tuple[int, ...]] = (1, 2)
 #: Where :func:`main` writes the shipped sets (the package's own folder, in a checkout).
+#: What a set's name may be: it names output folders (``bench-runs/<agent>-<set>``).
+SET_NAME: Final[re.Pattern[str]] = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
 SETS_DIR: Final[Path] = Path(__file__).resolve().parent / "sets"
 SCENE_ROOT_ENV: Final[str] = "EX2_SCENE_ROOT"
 
@@ -83,7 +85,11 @@ def _checksum_v1(episodes: list[dict[str, Any]]) -> str:
 
 
 def finish_set(doc: dict[str, Any]) -> dict[str, Any]:
-    """``doc`` with its checksum, the keys in file order."""
+    """``doc`` with its checksum, the keys in file order; its name is checked as readers check it."""
+    name = doc.get("name")
+    if not isinstance(name, str) or not SET_NAME.fullmatch(name):
+        raise EpisodeSetError(f"set name {name!r}: it names output folders, so it must use letters, digits, '.', "
+                              "'_' and '-' only")
     doc = {"format": EPISODE_SET_FORMAT, "version": EPISODE_SET_VERSION, **doc}
     doc["checksum"] = set_checksum(doc)
     episodes = doc.pop("episodes")
@@ -264,7 +270,7 @@ def check_episode_set(doc: Any, where: str) -> list[Episode]:
         raise EpisodeSetError(f"{where}: expected format {EPISODE_SET_FORMAT!r} version "
                               f"{' or '.join(map(str, READABLE_VERSIONS))}")
     name = doc.get("name")
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_-][A-Za-z0-9._-]*", name):
+    if not isinstance(name, str) or not SET_NAME.fullmatch(name):
         raise EpisodeSetError(f"{where}: field 'name' is {name!r}; it names output folders, so it must use letters, "
                               "digits, '.', '_' and '-' only (draw the set again with such a name)")
     steps = doc.get("steps")
