@@ -182,3 +182,24 @@ def test_a_set_is_never_written_under_a_name_its_readers_refuse(tmp_path, capsys
     assert not (tmp_path / "x.json").exists()
     with pytest.raises(EpisodeSetError, match="set name 'a/b'"):
         draw_episode_set("a/b", "val", per_house=1, houses=1, seed=0, steps=10)
+
+
+def test_a_malformed_set_or_submission_names_what_is_wrong(tmp_path, capsys):
+    from ex2_gym.bench.cli import main as bench
+
+    doc, _ = load_episode_set("mini")
+    for value, message in ((None, "field 'episodes' is missing"), ({"a": 1}, "field 'episodes' is dict")):
+        bad = dict(doc)
+        bad.pop("episodes")
+        if value is not None:
+            bad["episodes"] = value
+        with pytest.raises(EpisodeSetError, match=message):
+            check_episode_set(bad, "set.json")
+    for content, message in (("null", "holds a JSON NoneType, not a submission"),
+                             ("[1, 2]", "holds a JSON list, not a submission"),
+                             ('"text"', "holds a JSON str, not a submission")):
+        sub = tmp_path / "s.ex2sub"
+        sub.write_text(content)
+        with pytest.raises(SystemExit):
+            bench(["score", str(sub), "--out", str(tmp_path / "out")])
+        assert message in capsys.readouterr().err

@@ -124,7 +124,9 @@ def _train(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     )
 
     a = CaptionArgs(**{f.name: getattr(args, f.name) for f in fields(CaptionArgs)})
-    if a.layers not in (1, 2, 3, 6):
+    from baselines.captioners.transformer import PAPER_LAYERS
+
+    if a.layers not in PAPER_LAYERS:
         parser.error(f"--layers {a.layers}: the paper's captioners have 1, 2, 3 or 6 layers")
     from baselines.captioners.transformer_model import LR_SCHEDULES
 

@@ -122,12 +122,21 @@ def shipped_layers() -> list[int]:
                   if p.stem[len("captioner-L"):].isdigit())
 
 
+#: The layer counts of the paper's Table II, the ones ``ex2-captions train --layers`` trains.
+PAPER_LAYERS: tuple[int, ...] = (1, 2, 3, 6)
+
+
 def make_captioner(layers: int | None = None, checkpoint: str | None = None, beam: int = 5,
                    device: str = "cpu") -> TransformerCaptioner:
     """The shipped ``layers``-layer captioner (default :data:`DEFAULT_LAYERS`), or the export at
     ``checkpoint``; ``device``: where it runs (``ex2-bench --device``)."""
     from baselines.policy import CHECKPOINTS
 
+    if isinstance(beam, bool) or not isinstance(beam, int) or not 1 <= beam <= 50:
+        raise CaptionerError(f"beam={beam!r}: expected a beam width from 1 (greedy) to 50 (the paper's is 5)")
+    if layers is not None and layers not in PAPER_LAYERS:
+        raise CaptionerError(f"layers={layers!r}: the paper's captioners have {', '.join(map(str, PAPER_LAYERS))} "
+                             f"layers (shipped here: {', '.join(map(str, shipped_layers())) or 'none'})")
     if checkpoint is None and layers is None:
         layers = DEFAULT_LAYERS
         if not (CHECKPOINTS / f"captioner-L{layers}.pt").is_file():
@@ -143,4 +152,4 @@ def make_captioner(layers: int | None = None, checkpoint: str | None = None, bea
     return captioner
 
 
-__all__ = ["DEFAULT_LAYERS", "TransformerCaptioner", "make_captioner", "shipped_layers"]
+__all__ = ["DEFAULT_LAYERS", "PAPER_LAYERS", "TransformerCaptioner", "make_captioner", "shipped_layers"]

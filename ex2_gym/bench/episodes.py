@@ -278,7 +278,10 @@ def check_episode_set(doc: Any, where: str) -> list[Episode]:
         raise EpisodeSetError(f"{where}: field 'steps' is {steps!r}; expected a positive integer number of steps "
                               "per episode (the standard sets use 1000)")
     eps = doc.get("episodes")
-    if isinstance(eps, list) and not eps:
+    if not isinstance(eps, list):
+        raise EpisodeSetError(f"{where}: field 'episodes' is {type(eps).__name__ if eps is not None else 'missing'}; "
+                              "expected a list of episodes ({'id', 'scene', 'start', 'seed'})")
+    if not eps:
         raise EpisodeSetError(f"{where}: field 'episodes' is empty; a set needs at least one episode")
     expected = (set_checksum(doc) if doc["version"] >= 2 else _checksum_v1(eps)) if isinstance(eps, list) else None
     if expected is None or expected != doc.get("checksum"):

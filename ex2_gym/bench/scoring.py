@@ -165,7 +165,10 @@ def _read_checked(path: Path, split: str | None, scene_root_arg: str | None) -> 
     where = str(path)
     try:
         doc, sha = read_submission(path)
-        es = doc.get("episode_set") if isinstance(doc, dict) else None
+        if not isinstance(doc, dict):
+            raise SubmissionError(f"{where}: holds a JSON {type(doc).__name__}, not a submission (an object with "
+                                  "'format': 'ex2-submission'); pack a run with ex2-bench submit")
+        es = doc.get("episode_set")
         set_name = es.get("name") if isinstance(es, dict) else None
         if not isinstance(set_name, str):
             raise SubmissionError(f"{where}: field 'episode_set' must name the set the run used")

@@ -208,6 +208,9 @@ def _check_set(doc: dict[str, Any], where: str, set_doc: dict[str, Any]) -> None
                               f"the shipped set {set_doc['name']!r} ({set_doc['checksum'][:16]}...): the run used "
                               "another version of the set; run the agent on the shipped set again")
     steps = doc.get("steps")
+    if isinstance(steps, bool) or not isinstance(steps, int):
+        raise SubmissionError(f"{where}: field 'steps' is {steps!r}; expected an integer ({set_doc['steps']} for set "
+                              f"{set_doc['name']!r})")
     if steps != set_doc["steps"]:
         raise SubmissionError(f"{where}: field 'steps' is {steps!r}, set {set_doc['name']!r} has {set_doc['steps']}")
 
