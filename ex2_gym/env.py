@@ -150,6 +150,9 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         if isinstance(max_visible, bool) or not isinstance(max_visible, (int, np.integer)) or max_visible < 1:
             raise ValueError(f"max_visible={max_visible!r}: expected a positive integer")
         self.camera = CameraConfig(int(width), int(height), math.radians(hfov))
+        if agent is not None and not isinstance(agent, AgentConfig):
+            raise TypeError(f"agent={agent!r:.60}: expected an ex2_gym.sim.AgentConfig, e.g. "
+                            "agent=AgentConfig(forward_step=0.25, body_radius=0.18)")
         self.agent = agent or AgentConfig()
         self.sensors = tuple(dict.fromkeys(sensors))
         self.reward_type = reward
@@ -178,6 +181,9 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         super().reset(seed=seed)
+        if options is not None and not isinstance(options, dict):
+            raise TypeError(f"reset(options={options!r:.60}): expected a dict, e.g. options={{'scene': 'test/07'}} "
+                            "or {'start_pose': (x, y, yaw)}")
         options = dict(options or {})
         unknown = set(options) - {"scene", "start_pose"}
         if unknown:

@@ -203,3 +203,15 @@ def test_a_malformed_set_or_submission_names_what_is_wrong(tmp_path, capsys):
         with pytest.raises(SystemExit):
             bench(["score", str(sub), "--out", str(tmp_path / "out")])
         assert message in capsys.readouterr().err
+
+
+def test_env_arguments_of_the_wrong_type_say_what_is_expected():
+    import gymnasium as gym
+
+    import ex2_gym  # noqa: F401
+
+    with pytest.raises(TypeError, match=r"expected an ex2_gym\.sim\.AgentConfig"):
+        gym.make("ExploreExplain-v0", scene="test/00", agent={"forward_step": 0.5})
+    env = gym.make("ExploreExplain-v0", scene="test/00", width=16, height=16)
+    with pytest.raises(TypeError, match=r"reset\(options='scene'\): expected a dict"):
+        env.reset(options="scene")
