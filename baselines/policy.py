@@ -37,6 +37,9 @@ class CheckpointError(ValueError):
 
 def read_metadata(path: Path) -> dict[str, Any]:
     meta_path = path.with_suffix(".json")
+    if path.is_dir():
+        raise CheckpointError(f"checkpoint {path} is a folder; pass the exported policy file (NAME.pt, with its "
+                              "NAME.json beside it), e.g. checkpoint=baselines/checkpoints/ex2.pt")
     if not path.is_file() or not meta_path.is_file():
         raise CheckpointError(
             f"checkpoint {path} (and its {meta_path.name}) not found; train one with ex2-train "

@@ -85,6 +85,9 @@ def import_factory(spec: str, flag: str, default: str, hint: str,
     if not module_name:
         raise error(f"{flag} {spec!r}: expected a module path like baselines.ex2, module:factory "
                     "or a file like path/to/agent.py")
+    if ("/" in module_name or os.sep in module_name) and Path(module_name).is_dir():
+        raise error(f"{flag} {spec!r} is a folder; pass the module's file ({flag} {module_name.rstrip('/')}/agent.py) "
+                    "or a module path (baselines.ex2)")
     is_file = module_name.endswith(".py")
     if is_file and not Path(module_name).is_file():
         raise error(f"{flag} {spec!r}: no file {module_name!r} (from {os.getcwd()}); check the path")

@@ -215,3 +215,18 @@ def test_env_arguments_of_the_wrong_type_say_what_is_expected():
     env = gym.make("ExploreExplain-v0", scene="test/00", width=16, height=16)
     with pytest.raises(TypeError, match=r"reset\(options='scene'\): expected a dict"):
         env.reset(options="scene")
+
+
+def test_a_folder_where_a_file_is_expected_says_so(tmp_path, capsys):
+    from ex2_gym.bench.cli import main as bench
+
+    folder = tmp_path / "stuff"
+    folder.mkdir()
+    for args, message in (
+            (["--agent", str(folder)], "is a folder; pass the module's file"),
+            (["--agent", "baselines.random", "--split", str(folder)], "is a folder; pass a set file (.json)"),
+            (["--agent", "baselines.ex2", "--agent-option", f"checkpoint={folder}"],
+             "is a folder; pass the exported policy file")):
+        with pytest.raises(SystemExit):
+            bench([*args, "--out", str(tmp_path / "out"), *([] if "--split" in args else ["--split", "mini"])])
+        assert message in capsys.readouterr().err, args

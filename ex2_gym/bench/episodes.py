@@ -220,6 +220,9 @@ def load_episode_set(name_or_path: str) -> tuple[dict[str, Any], list[Episode]]:
             raise EpisodeSetError(f"{where}: missing from the installed package; reinstall ex2-gym")
     else:
         path = Path(name_or_path)
+        if path.is_dir():
+            raise EpisodeSetError(f"episode set {name_or_path!r} is a folder; pass a set file (.json), e.g. one "
+                                  "written by ex2-scene episodes, or a shipped set: " + ", ".join(SHIPPED_SETS))
         if not path.suffix or not path.is_file():
             raise EpisodeSetError(f"episode set {name_or_path!r}: {path} not found; shipped sets are "
                                   f"{', '.join(SHIPPED_SETS)}, or pass a set file (.json)")
