@@ -230,3 +230,13 @@ def test_a_folder_where_a_file_is_expected_says_so(tmp_path, capsys):
         with pytest.raises(SystemExit):
             bench([*args, "--out", str(tmp_path / "out"), *([] if "--split" in args else ["--split", "mini"])])
         assert message in capsys.readouterr().err, args
+
+
+def test_a_scene_too_large_for_a_navigable_map_is_refused_before_allocating(tmp_path):
+    from ex2_gym.scenes import load_scene
+    from ex2_gym.scenes.loaders import SceneLoadError
+
+    obj = tmp_path / "far.obj"  # a floor of 1 m² and one stray vertex 10,000 km away
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 1e7 0 0\nf 1 2 3\nf 2 4 3\nf 1 2 5\n")
+    with pytest.raises(SceneLoadError, match=r"far\.obj: the mesh spans 1e\+07 m x [0-9.]+ m across the floor"):
+        load_scene(str(obj))

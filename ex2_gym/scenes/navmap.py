@@ -36,6 +36,26 @@ def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return (n / np.maximum(norm, 1e-12)).astype(np.float32)
 
 
+#: The largest floor extent (m, along x and along y) a navigable map is built for: 200 m is
+#: far beyond any house, and its map at 2.5 cm cells is 8,000 x 8,000 cells (64 MB per layer).
+MAX_EXTENT: float = 200.0
+
+
+class SceneExtentError(ValueError):
+    """A mesh too large (or with non-finite vertices) to build a navigable map for."""
+
+
+def check_extent(vertices: np.ndarray, cell: float = DEFAULT_CELL) -> None:
+    """Refuse, before anything is allocated, a mesh whose floor extent exceeds :data:`MAX_EXTENT`
+    (or whose vertices are not finite): :class:`SceneExtentError` names the extent."""
+    extent = vertices[:, :2].max(axis=0) - vertices[:, :2].min(axis=0) if len(vertices) else np.zeros(2)
+    if not np.isfinite(extent).all() or (extent > MAX_EXTENT).any():
+        raise SceneExtentError(
+            f"the mesh spans {extent[0]:.4g} m x {extent[1]:.4g} m across the floor; its navigable map "
+            f"({cell} m cells) is built only for scenes within {MAX_EXTENT:g} m x {MAX_EXTENT:g} m. Check the "
+            "units (a scan in millimetres needs scaling by 0.001) and the up axis, or remove stray far vertices")
+
+
 def build_navmap(
     vertices: np.ndarray,
     faces: np.ndarray,
@@ -52,10 +72,12 @@ def build_navmap(
     (dataset meshes, whose winding is not consistent), a surface within the step height of the
     floor is floor whichever way its faces point; otherwise (the procedural houses, wound
     consistently) a downward-facing hit is the inside of a solid and blocks the cell."""
-    o3d = import_open3d()
+    check_extent(vertices, cell)
     lo = vertices[:, :2].min(axis=0) - 2 * cell
     hi = vertices[:, :2].max(axis=0) + 2 * cell
-    cols, rows = (np.ceil((hi - lo) / cell)).astype(int)
+    extent = hi - lo
+    o3d = import_open3d()
+    cols, rows = (np.ceil(extent / cell)).astype(int)
     xs = lo[0] + (np.arange(cols) + 0.5) * cell
     ys = lo[1] + (np.arange(rows) + 0.5) * cell
     scene = o3d.t.geometry.RaycastingScene()

@@ -20,7 +20,7 @@ from typing import Any, Final
 import numpy as np
 
 from ex2_gym.scenes.geometry import PLASTER, Pattern
-from ex2_gym.scenes.navmap import build_navmap
+from ex2_gym.scenes.navmap import SceneExtentError, build_navmap, check_extent
 from ex2_gym.scenes.scene import Instance, Room, Scene, SceneFileError
 from ex2_gym.taxonomy import MPCAT40
 
@@ -339,6 +339,10 @@ def assemble_scene(mesh: LabelledMesh, *, name: str, source: str, where: str,
     else:
         face_material, materials = _materials(mesh, face_instance, kept)
 
+    try:
+        check_extent(v)
+    except SceneExtentError as exc:
+        raise SceneLoadError(f"{where}: {exc}") from None
     z_lo, z_hi = float(v[:, 2].min()), float(v[:, 2].max())
     if floor_z is None:
         floor_z = detect_floor_z(v, f)
