@@ -160,8 +160,10 @@ def test_a_packed_checkpoint_resumes_with_adams_moments_re_estimated(trained, tm
     _stopped_in_the_second_batch(monkeypatch, args, small)
     checkpoint = fresh / "captioner-L1" / "checkpoint.pt"
     before = checkpoint.stat().st_size
-    assert captions(["pack", str(checkpoint), "-o", str(checkpoint)]) == 0
+    carried = tmp_path / "carried.pt"  # packed elsewhere, then put back as the next machine gets it
+    assert captions(["pack", str(checkpoint), "-o", str(carried)]) == 0
     assert "the same training command resumes from it" in capsys.readouterr().out
+    carried.replace(checkpoint)
     assert checkpoint.stat().st_size < before / 4
     packed = torch.load(checkpoint, weights_only=True)
     moved = []
