@@ -22,10 +22,10 @@ MAX_BYTES=${MAX_BYTES:-200000000}  # a submission carries at most 256 MiB of dif
 # a file replaced in a later submission counts twice (old and new: x2.5), so a captioner's state
 # over PACK_BYTES travels packed (ex2-captions pack: float16 weights, no Adam moments; 90 MB for 6 layers)
 PACK_BYTES=${PACK_BYTES:-100000000}
-# the trainings in progress (IN_TRAINING_RUNS="a b" overrides; issue 28's novelty variant is listed,
-# but its 44 MB of unpacked PPO and curiosity state is better retrained than committed); finished and shipped: v3-coverage-rgbd (coverage.pt), v3-ex2-rgbd,
-# v3-curiosity-rgbd, v3-curiosity-rgb, v3-curiosity-depth (ex2.pt, curiosity-<modality>.pt)
-read -ra RUNS <<< "${IN_TRAINING_RUNS:-captions v3-ex2-novelty-rgbd}"
+# the trainings in progress (IN_TRAINING_RUNS="a b" overrides); finished and shipped: v3-coverage-rgbd
+# (coverage.pt), v3-ex2-novelty-rgbd (ex2-novelty.pt), v3-ex2-rgbd, v3-curiosity-rgbd, v3-curiosity-rgb,
+# v3-curiosity-depth (ex2.pt, curiosity-<modality>.pt)
+read -ra RUNS <<< "${IN_TRAINING_RUNS:-captions}"
 exported() {  # exported RUN_DIR N: captioner-L<N>.pt is this run's export (same schedule as its manifest)
   [ -f "baselines/checkpoints/captioner-L$2.pt" ] || return 1
   python - "$1/run.json" "baselines/checkpoints/captioner-L$2.json" <<'PY'
