@@ -156,7 +156,9 @@ def test_a_worker_that_dies_is_reported_with_how_it_ended(tmp_path, monkeypatch,
         bench(["--agent", "dying_agent", "--split", "mini", "--episodes", "2", "--workers", "2", "--batch", "1",
                "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err
-    assert stop.value.code == 2 and "a worker process of agent 'dying_agent' died (exit code 7)" in err
+    # the exit code is named when the pool still lists the dead process (it may have dropped it)
+    assert stop.value.code == 2 and "a worker process of agent 'dying_agent' died" in err
+    assert "before any episode finished" in err and ("(exit code 7)" in err or ") before" not in err)
 
 
 @pytest.mark.parametrize(("args", "message"), [

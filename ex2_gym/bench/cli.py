@@ -194,10 +194,11 @@ def _run(args: argparse.Namespace) -> int:
         device = resolve_device(args.device)
         options = parse_options(args.agent_option)
         cap_options = parse_options(args.captioner_option, "--captioner-option")
+        captioner = None
         if args.captioner:
             from ex2_gym.captioning import load_captioner
 
-            load_captioner(args.captioner, default_device=device, **cap_options)  # fail early
+            captioner = load_captioner(args.captioner, default_device=device, **cap_options)  # fail early
         doc, episodes = load_episode_set(args.split)
         scene_root = scene_root_of(doc, episodes, args.scene_root)
         agent = load_agent(args.agent, default_device=device, **options)  # fail early, before any worker starts
@@ -235,7 +236,7 @@ def _run(args: argparse.Namespace) -> int:
         try:
             with tqdm(total=len(episodes), initial=done, unit="ep", desc=name, dynamic_ncols=True) as bar:
                 for summary in run_episodes(spec, todo, out, args.workers, args.batch, args.backend,
-                                            args.ray_address):
+                                            args.ray_address, built=(agent, captioner)):
                     bar.update(1)
                     bar.set_postfix(surprisal=f"{summary['surprisal']:.2f}", area=f"{summary['area']:.0f}")
         except EpisodeFailedError as exc:

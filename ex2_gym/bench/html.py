@@ -94,8 +94,9 @@ def _trajectory(record: dict[str, Any]) -> list[list[float]]:
 
 
 def _caption_words(text: str, mentioned: set[str]) -> list[dict[str, Any]]:
-    return [{"text": w, "hit": w.strip(",.").lower() in mentioned or w.strip(",.").lower().rstrip("s") in mentioned}
-            for w in text.split()]
+    from ex2_gym.bench.report import is_mentioned
+
+    return [{"text": w, "hit": is_mentioned(w, mentioned)} for w in text.split()]
 
 
 def _decisions(records: list[dict[str, Any]], load: Callable[[str], Any]) -> list[dict[str, Any]]:

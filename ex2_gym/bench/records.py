@@ -42,9 +42,13 @@ _REQUIRED: Final[dict[str, type | tuple[type, ...]]] = {
 }
 
 
-#: The most floor one view can show: a 90° field of view to the 10 m depth limit (10 × 20 / 2 m²).
-#: ``area_seen`` ends at the first view's area plus every step's ``new_area``.
-FIRST_VIEW_MAX_AREA: Final[float] = 100.0
+def first_view_max_area() -> float:
+    """The most floor one view can add to ``area_seen`` (m²): what lies within the simulator's
+    seen range of the agent (``ex2_gym.sim.topdown.SEEN_RANGE``), a disc, widened by a map
+    cell. ``area_seen`` ends at the first view's area plus every step's ``new_area``."""
+    from ex2_gym.sim.topdown import SEEN_RANGE
+
+    return math.pi * (SEEN_RANGE + 0.1) ** 2
 
 
 class EpisodeRecordError(ValueError):
@@ -103,12 +107,12 @@ def read_record(path: Path) -> dict[str, Any]:
                 isinstance(a, (int, float)) and not isinstance(a, bool) and 0.0 <= a < 1e6 for a in new):
             raise EpisodeRecordError(f"{path}: a version-3 record needs 'new_area', one area in m² (≥ 0) per step "
                                      f"({doc['steps']}); delete the file to run that episode again")
-        first_view = (doc["area_seen"][-1] if doc["area_seen"] else 0.0) - sum(new)
-        if not -1e-3 <= first_view <= FIRST_VIEW_MAX_AREA:
+        first_view, most = (doc["area_seen"][-1] if doc["area_seen"] else 0.0) - sum(new), first_view_max_area()
+        if not -1e-3 <= first_view <= most:
             raise EpisodeRecordError(
                 f"{path}: 'area_seen' ends at {doc['area_seen'][-1] if doc['area_seen'] else 0.0!r} m² but the "
                 f"steps' 'new_area' add up to {sum(new):.2f} m² (the first view can add at most "
-                f"{FIRST_VIEW_MAX_AREA:g} m²); delete the file to run that episode again")
+                f"{most:.1f} m²); delete the file to run that episode again")
     return doc
 
 

@@ -423,6 +423,13 @@ def mentioned_in_view(frame: Any, scene: Any, nouns: set[str], vectors: Any) -> 
     return mentioned, boxes
 
 
+def is_mentioned(word: str, mentioned: set[str]) -> bool:
+    """Whether a caption's ``word`` (punctuation and a plural ``s`` aside) is one of the nouns
+    :func:`mentioned_in_view` found naming an object in view."""
+    core = word.strip(",.").lower()
+    return core in mentioned or core.rstrip("s") in mentioned
+
+
 #: Characters per line of a caption under its view in the captions figure.
 CAPTION_LINE: Final[int] = 38
 
@@ -434,8 +441,7 @@ def _caption_lines(text: str, mentioned: set[str]) -> list[str]:
     for word in text.split():
         chunks = [word[i:i + CAPTION_LINE] for i in range(0, len(word), CAPTION_LINE)]
         for chunk in chunks:
-            core = chunk.strip(",.").lower()
-            hit = core in mentioned or core.rstrip("s") in mentioned
+            hit = is_mentioned(chunk, mentioned)
             plain = chunk.replace("$", "")
             words.append((r"$\underline{\mathrm{" + plain + "}}$" if hit else plain, len(plain)))
     lines, line, width = [], "", 0

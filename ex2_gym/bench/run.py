@@ -92,28 +92,53 @@ class StepTimeoutError(RuntimeError):
     """An agent's or a captioner's call ran past ``RunSpec.step_timeout``."""
 
 
-@contextmanager
-def time_limit(seconds: float, what: str) -> Iterator[None]:
-    """Raise :class:`StepTimeoutError` naming ``what`` if the block runs past ``seconds`` (0 or
-    less: no limit). A real-time interval timer (``SIGALRM``); where none is available (off the
-    main thread, or off POSIX) the block runs without a limit."""
-    import signal
-    import threading
+class StepAlarm:
+    """The real-time limit on each agent or captioner call of a batch (``RunSpec.step_timeout``,
+    ``SIGALRM``): the handler is installed once for the batch and each call only arms and
+    disarms the interval timer, so a step pays two system calls. Where no timer is available
+    (off the main thread, or off POSIX) or ``seconds`` is 0, calls run without a limit."""
 
-    if seconds <= 0 or not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
-        yield
-        return
+    def __init__(self, seconds: float) -> None:
+        import signal
+        import threading
 
-    def expired(signum: int, frame: Any) -> None:
-        raise StepTimeoutError(f"{what} did not return within {seconds:g} s (--step-timeout)")
+        self.seconds = seconds
+        self.enabled = seconds > 0 and hasattr(signal, "setitimer") and \
+            threading.current_thread() is threading.main_thread()
+        self.what = ""
+        self._previous: Any = None
 
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+    def _expired(self, signum: int, frame: Any) -> None:
+        raise StepTimeoutError(f"{self.what} did not return within {self.seconds:g} s (--step-timeout)")
+
+    def __enter__(self) -> StepAlarm:
+        import signal
+
+        if self.enabled:
+            self._previous = signal.signal(signal.SIGALRM, self._expired)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import signal
+
+        if self.enabled:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, self._previous)
+
+    @contextmanager
+    def limit(self, what: str) -> Iterator[None]:
+        """Raise :class:`StepTimeoutError` naming ``what`` if the block runs past the limit."""
+        if not self.enabled:
+            yield
+            return
+        import signal
+
+        self.what = what
+        signal.setitimer(signal.ITIMER_REAL, self.seconds)
+        try:
+            yield
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
 
 
 def _die_with_parent() -> None:
@@ -146,7 +171,9 @@ def _init_worker(spec: RunSpec) -> None:
         _worker["start_error"] = f"a worker could not start: {type(exc).__name__}: {exc}{where}"
 
 
-def _start_worker(spec: RunSpec) -> None:
+def _start_worker(spec: RunSpec, built: tuple[Any, Any] | None = None) -> None:
+    """Build what a worker keeps: the reference model, and the agent and captioner (``built``:
+    the ones the caller already made for this spec, in this process)."""
     import torch
 
     from ex2_gym.device import hold_freed_memory
@@ -165,12 +192,16 @@ def _start_worker(spec: RunSpec) -> None:
         if spec.replay.captioner is not None:
             _worker["captioner"] = _ReplayedCaptioner(spec.replay.captioner["resolution"])
         return
-    agent = load_agent(spec.agent, default_device=spec.device, **spec.agent_options)
-    _worker["agents"] = [agent]  # more copies are made when a batch needs them (per-episode agents)
-    if spec.captioner:
-        from ex2_gym.captioning import load_captioner
+    if built is not None:
+        agent, captioner = built
+    else:
+        agent, captioner = load_agent(spec.agent, default_device=spec.device, **spec.agent_options), None
+        if spec.captioner:
+            from ex2_gym.captioning import load_captioner
 
-        _worker["captioner"] = load_captioner(spec.captioner, default_device=spec.device, **spec.captioner_options)
+            captioner = load_captioner(spec.captioner, default_device=spec.device, **spec.captioner_options)
+    _worker["agents"] = [agent]  # more copies are made when a batch needs them (per-episode agents)
+    _worker["captioner"] = captioner
 
 
 def _env():  # type: ignore[no-untyped-def]
@@ -264,7 +295,7 @@ class _Episode:
         return view, fractions
 
 
-def _caption(eps: list[_Episode], spec: RunSpec, captioner: Any) -> None:
+def _caption(eps: list[_Episode], spec: RunSpec, captioner: Any, alarm: StepAlarm) -> None:
     """Caption the current view of every episode of the batch, once, with one describe() call."""
     from ex2_gym.captioning import check_captions
 
@@ -278,7 +309,7 @@ def _caption(eps: list[_Episode], spec: RunSpec, captioner: Any) -> None:
             e.decisions[-1]["category_fractions"] = fractions
         return
     try:
-        with time_limit(spec.step_timeout, f"captioner {spec.captioner!r}'s describe() at {where}"):
+        with alarm.limit(f"captioner {spec.captioner!r}'s describe() at {where}"):
             texts = captioner.describe([v for v, _ in pairs])
     except StepTimeoutError:
         raise
@@ -369,15 +400,15 @@ def run_batch(episodes: list[Episode], out: Path | None) -> list[dict[str, Any]]
         for agent, episode in zip(agents, episodes):
             agent.reset(episode.seed)
     ids = ", ".join(e.id for e in episodes)
-    for t in range(spec.steps):
-        with time_limit(0 if replay is not None else spec.step_timeout,
-                        f"agent {spec.agent!r}'s act() at step {t} of {ids}"):
-            acts = _actions(t, eps, agents, spec, batched, privileged)
-        for e, a in zip(eps, acts):
-            e.step(_check_action(a, spec, t, e.episode), t, spec, ref)
-        captioner = _worker["captioner"]
-        if captioner is not None and (t + 1) % spec.speaker_period == 0:
-            _caption(eps, spec, captioner)
+    captioner = _worker["captioner"]
+    with StepAlarm(0 if replay is not None else spec.step_timeout) as alarm:  # a replay calls no agent
+        for t in range(spec.steps):
+            with alarm.limit(f"agent {spec.agent!r}'s act() at step {t} of {ids}"):
+                acts = _actions(t, eps, agents, spec, batched, privileged)
+            for e, a in zip(eps, acts):
+                e.step(_check_action(a, spec, t, e.episode), t, spec, ref)
+            if captioner is not None and (t + 1) % spec.speaker_period == 0:
+                _caption(eps, spec, captioner, alarm)
     summaries = []
     for e in eps:
         ep = e.episode
@@ -409,17 +440,19 @@ def batches(episodes: list[Episode], size: int) -> list[list[Episode]]:
 
 
 def run_episodes(spec: RunSpec, episodes: list[Episode], out: Path, workers: int = 1,
-                 batch: int = 8, backend: str = "process", ray_address: str | None = None) -> Iterator[dict[str, Any]]:
+                 batch: int = 8, backend: str = "process", ray_address: str | None = None,
+                 built: tuple[Any, Any] | None = None) -> Iterator[dict[str, Any]]:
     """Run ``episodes`` with ``workers`` processes (``backend="process"``) or Ray actors
     (``"ray"``, :func:`run_episodes_ray`), ``batch`` episodes in lockstep each; yield each
-    summary as its record lands."""
+    summary as its record lands. ``built``: the agent and captioner (or None) the caller made
+    for ``spec``, which one worker in this process uses instead of building them again."""
     if backend == "ray":
         yield from run_episodes_ray(spec, episodes, out, workers, batch, ray_address)
         return
     if backend != "process":
         raise ValueError(f"backend={backend!r}: expected 'process' or 'ray'")
     if workers == 1:
-        yield from run_episodes_here(spec, episodes, out, batch)
+        yield from run_episodes_here(spec, episodes, out, batch, built)
         return
     from concurrent.futures import as_completed
     from concurrent.futures.process import BrokenProcessPool
@@ -456,8 +489,11 @@ def _died(spec: RunSpec, pool: ProcessPoolExecutor, done: int, out: Path) -> str
     running out of memory): how it ended, and whether any episode had finished before."""
     import signal
 
-    codes = [p.exitcode for p in (getattr(pool, "_processes", None) or {}).values()
-             if p.exitcode not in (None, 0)]
+    codes = []
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.join(timeout=0.2)  # the dead one is reaped (its exit code set); the others are not waited for
+        if proc.exitcode not in (None, 0):
+            codes.append(proc.exitcode)
     how = ""
     if codes:
         code = codes[0]
@@ -485,7 +521,8 @@ def _failed(spec: RunSpec, batch: list[Episode], out: Path, exc: BaseException) 
         f"The records already written in {out} are kept; fix the cause and rerun the same command to resume")
 
 
-def run_episodes_here(spec: RunSpec, episodes: list[Episode], out: Path, batch: int = 8) -> Iterator[dict[str, Any]]:
+def run_episodes_here(spec: RunSpec, episodes: list[Episode], out: Path, batch: int = 8,
+                      built: tuple[Any, Any] | None = None) -> Iterator[dict[str, Any]]:
     """Run ``episodes`` in this process, ``batch`` in lockstep (one worker without a process,
     as stable-baselines3's ``DummyVecEnv`` steps its envs in the caller): the same records as a
     worker process writes, without its start-up (imports, agent and reference model built
@@ -497,7 +534,7 @@ def run_episodes_here(spec: RunSpec, episodes: list[Episode], out: Path, batch: 
     _worker.clear()
     try:
         try:
-            _start_worker(spec)
+            _start_worker(spec, built)
         except (Exception, SystemExit) as exc:  # an agent's sys.exit is its failure, not the bench's exit
             raise EpisodeFailedError(f"agent {spec.agent!r} could not start: {_cause(exc)}. Nothing "
                                      f"was run; fix the cause and rerun the same command") from None
