@@ -77,6 +77,26 @@ def test_an_agent_that_never_returns_ends_the_run_with_a_message(tmp_path, monke
     assert "agent 'stuck_agent''s act() at step 2 of test/00#00 did not return within 1 s (--step-timeout)" in err
 
 
+def test_a_run_stopped_and_continued_mid_step_goes_on_but_a_stuck_step_still_times_out():
+    """Ctrl-Z then ``fg`` (SIGSTOP, SIGCONT) during a call: the time stopped does not count."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    from ex2_gym.bench.run import StepAlarm, StepTimeoutError
+
+    with StepAlarm(0.5) as alarm:
+        with alarm.limit("agent 'slow''s act()"):
+            waker = subprocess.Popen(["sh", "-c", f"sleep 1.5; kill -CONT {os.getpid()}"])
+            os.kill(os.getpid(), signal.SIGSTOP)  # stopped past the limit, then continued
+            time.sleep(0.2)  # the rest of the call, within its limit
+        waker.wait()
+        with pytest.raises(StepTimeoutError, match=r"agent 'slow''s act\(\) did not return within 0.5 s"):
+            with alarm.limit("agent 'slow''s act()"):
+                time.sleep(5)
+
+
 def test_a_ray_address_where_nothing_listens_is_a_clear_error(tmp_path, capsys):
     from ex2_gym.bench.cli import main as bench
 

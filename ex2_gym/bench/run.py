@@ -16,7 +16,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 
@@ -94,9 +94,18 @@ class StepTimeoutError(RuntimeError):
 
 class StepAlarm:
     """The real-time limit on each agent or captioner call of a batch (``RunSpec.step_timeout``,
-    ``SIGALRM``): the handler is installed once for the batch and each call only arms and
+    ``SIGALRM``): the handlers are installed once for the batch and each call only arms and
     disarms the interval timer, so a step pays two system calls. Where no timer is available
-    (off the main thread, or off POSIX) or ``seconds`` is 0, calls run without a limit."""
+    (off the main thread, or off POSIX) or ``seconds`` is 0, calls run without a limit.
+
+    Time the process spends stopped (Ctrl-Z then ``fg``, ``kill -STOP`` then ``-CONT``) does not
+    count: ``SIGCONT`` gives the call in progress its whole limit again. A timer that ran out
+    while the process was stopped is delivered with that ``SIGCONT``, and Python runs the
+    ``SIGALRM`` handler first, so an expiry waits :data:`GRACE_S` once before it raises, which
+    lets a ``SIGCONT`` that came with it cancel it."""
+
+    #: Seconds an expired timer waits for a ``SIGCONT`` delivered with it before it raises.
+    GRACE_S: Final[float] = 0.05
 
     def __init__(self, seconds: float) -> None:
         import signal
@@ -106,24 +115,45 @@ class StepAlarm:
         self.enabled = seconds > 0 and hasattr(signal, "setitimer") and \
             threading.current_thread() is threading.main_thread()
         self.what = ""
+        self._armed = False
+        self._expiring = False
         self._previous: Any = None
+        self._previous_continue: Any = None
 
     def _expired(self, signum: int, frame: Any) -> None:
+        import signal
+
+        if not self._armed:
+            return
+        if not self._expiring:  # wait for a SIGCONT delivered with this alarm
+            self._expiring = True
+            signal.setitimer(signal.ITIMER_REAL, self.GRACE_S)
+            return
         raise StepTimeoutError(f"{self.what} did not return within {self.seconds:g} s (--step-timeout)")
+
+    def _continued(self, signum: int, frame: Any) -> None:
+        import signal
+
+        if self._armed:  # the process was stopped during the call: restart its limit
+            self._expiring = False
+            signal.setitimer(signal.ITIMER_REAL, self.seconds)
 
     def __enter__(self) -> StepAlarm:
         import signal
 
         if self.enabled:
             self._previous = signal.signal(signal.SIGALRM, self._expired)
+            self._previous_continue = signal.signal(signal.SIGCONT, self._continued)
         return self
 
     def __exit__(self, *exc: object) -> None:
         import signal
 
         if self.enabled:
+            self._armed = False
             signal.setitimer(signal.ITIMER_REAL, 0)
             signal.signal(signal.SIGALRM, self._previous)
+            signal.signal(signal.SIGCONT, self._previous_continue)
 
     @contextmanager
     def limit(self, what: str) -> Iterator[None]:
@@ -134,10 +164,13 @@ class StepAlarm:
         import signal
 
         self.what = what
+        self._expiring = False
+        self._armed = True
         signal.setitimer(signal.ITIMER_REAL, self.seconds)
         try:
             yield
         finally:
+            self._armed = False
             signal.setitimer(signal.ITIMER_REAL, 0)
 
 
