@@ -19,14 +19,15 @@ def _set_with(edit):
 
 
 @pytest.mark.parametrize(("edit", "message"), [
-    (lambda e: e.update(seed=1.7), "episodes[1].seed: expected an integer in 0..2**32-1, got 1.7"),
-    (lambda e: e.update(seed="40"), "episodes[1].seed: expected an integer in 0..2**32-1, got '40'"),
-    (lambda e: e.update(seed=True), "episodes[1].seed: expected an integer"),
+    (lambda e: e.update(seed=1.7), "field 'episodes[1].seed' is 1.7; expected an integer"),
+    (lambda e: e.update(seed="40"), "field 'episodes[1].seed' is '40'; expected an integer"),
+    (lambda e: e.update(seed=True), "field 'episodes[1].seed' is True; expected an integer"),
+    (lambda e: e.update(seed=2**32), "field 'episodes[1].seed' is 4294967296; expected a value < 4294967296"),
     (lambda e: e["start"].__setitem__(2, 1e30), "is out of range (|x|, |y| <= 10000 m, |yaw| <= 4 pi rad)"),
-    (lambda e: e["start"].__setitem__(0, float("nan")), "episodes[1].start: expected [x, y, yaw], three finite"),
-    (lambda e: e.update(start=[1, 2]), "episodes[1].start: expected [x, y, yaw]"),
-    (lambda e: e.update(scene=""), "episodes[1].scene: expected a non-empty string"),
-    (lambda e: e.pop("id"), "episodes[1].id: expected a non-empty string, got None"),
+    (lambda e: e["start"].__setitem__(0, float("nan")), "field 'episodes[1].start[0]' is nan; expected a finite"),
+    (lambda e: e.update(start=[1, 2]), "field 'episodes[1].start' is [1, 2]: expected [x, y, yaw]"),
+    (lambda e: e.update(scene=""), "field 'episodes[1].scene' is ''; expected a non-empty string"),
+    (lambda e: e.pop("id"), "field 'episodes[1].id' is missing"),
 ])
 def test_episode_set_fields_are_strictly_typed(tmp_path, edit, message):
     doc = json.loads(json.dumps(_set_with(edit)))  # as read back from a file
@@ -147,9 +148,18 @@ def one_record(tmp_path_factory):
     (lambda r: r["area_seen"].__setitem__(-1, 9999.0), "'area_seen' ends at 9999.0 m² but the steps' 'new_area'"),
     (lambda r: r.update(area_seen=[r["area_seen"][-1] + 1, r["area_seen"][-1]]), "areas (m² >= 0) that never shrink"),
     (lambda r: r.update(objects_seen=500), "'objects_seen' 500 must be between 0 and 'objects_total'"),
-    (lambda r: r["surprisal"].__setitem__(3, float("nan")), "field 'surprisal' holds nan"),
-    (lambda r: r["poses"].__setitem__(3, [0.0, "x", 0.0]), "field 'poses' must hold [x, y, yaw]"),
-    (lambda r: r.update(collisions=-1), "'collisions' -1 must be between 0 and the 40 steps"),
+    (lambda r: r["surprisal"].__setitem__(3, float("nan")), "field 'surprisal[3]' is nan; expected a finite number"),
+    (lambda r: r["poses"].__setitem__(3, [0.0, "x", 0.0]), "field 'poses[3][1]' is 'x'; expected a number"),
+    (lambda r: r.update(collisions=41), "'collisions' 41 must be between 0 and the 40 steps"),
+    (lambda r: r.update(collisions=-1), "field 'collisions' is -1; expected a value >= 0"),
+    (lambda r: r["surprisal"].__setitem__(3, "0.5"), "field 'surprisal[3]' is '0.5'; expected a number"),
+    (lambda r: r.update(steps="40"), "field 'steps' is '40'; expected an integer"),
+    (lambda r: r.update(actions="01x"), "field 'actions' is '01x'"),
+    (lambda r: r["decisions"].append({"step": 99, "objects": 1, "depth": 1.0}), "decisions[2].step is 99"),
+    (lambda r: r["decisions"][0].update(text="a chair \ud800", category_fractions={"chair": 0.9, "bed": 0.9}),
+     "field 'decisions[0].text' is 'a chair \\ud800': a lone surrogate"),
+    (lambda r: r["decisions"][0].update(text="a chair", category_fractions={"chair": 0.9, "bed": 0.9}),
+     "decisions[0].category_fractions add up to 1.800"),
 ])
 def test_a_record_edited_by_hand_is_refused_on_resume(tmp_path, one_record, edit, message):
     from ex2_gym.bench.records import EpisodeRecordError, read_record
@@ -210,16 +220,17 @@ def test_a_malformed_set_or_submission_names_what_is_wrong(tmp_path, capsys):
     from ex2_gym.bench.cli import main as bench
 
     doc, _ = load_episode_set("mini")
-    for value, message in ((None, "field 'episodes' is missing"), ({"a": 1}, "field 'episodes' is dict")):
+    for value, message in ((None, "field 'episodes' is missing"), ({"a": 1}, "field 'episodes' is an object")):
         bad = dict(doc)
         bad.pop("episodes")
         if value is not None:
             bad["episodes"] = value
         with pytest.raises(EpisodeSetError, match=message):
             check_episode_set(bad, "set.json")
-    for content, message in (("null", "holds a JSON NoneType, not a submission"),
-                             ("[1, 2]", "holds a JSON list, not a submission"),
-                             ('"text"', "holds a JSON str, not a submission")):
+    for content, message in (("null", "holds a JSON null, not a submission"),
+                             ("[1, 2]", "holds a JSON array, not a submission"),
+                             ('"text"', "holds a JSON string, not a submission"),
+                             ('{"format": "ex2-episode-set"}', "holds a format 'ex2-episode-set', not a submission")):
         sub = tmp_path / "s.ex2sub"
         sub.write_text(content)
         with pytest.raises(SystemExit):

@@ -158,9 +158,9 @@ CAPTIONS = [
     ("captions out of order", lambda d: _first(d)["captions"].reverse(), "is out of place"),
     ("caption that is not text", lambda d: _first(d)["captions"][0].update(text=5), "captions must be strings"),
     ("provenance that is not an object", lambda d: d["captioner"].update(provenance="trained well"),
-     "field 'captioner.provenance' must be an object of at most 4,096 characters"),
+     "field 'captioner.provenance' is 'trained well': expected an object of at most 4,096 characters"),
     ("provenance too long", lambda d: d["captioner"].update(provenance={"notes": "x" * 5000}),
-     "field 'captioner.provenance' must be an object"),
+     "field 'captioner.provenance' is an object: expected an object of at most 4,096"),
 ]
 
 
@@ -245,6 +245,7 @@ def test_every_board_row_with_evidence_has_its_submission_and_replays_to_its_sco
     is the one its results record, and replaying some of its episodes gives the row's scores."""
     from pathlib import Path
 
+    from ex2_gym.bench.scoring import row_disagreement
     from ex2_gym.bench.submission import content_sha256, write_submission
 
     root = Path(__file__).resolve().parents[1]
@@ -261,10 +262,9 @@ def test_every_board_row_with_evidence_has_its_submission_and_replays_to_its_sco
         evidenced.append(f.stem)
     assert {"random-test-216", "bump-test-216", "frontier-test-216", "coverage-test-216"} <= set(evidenced)
     doc, _ = read_submission(root / "benchmark" / "submissions" / "random-test-216.ex2sub")
-    doc["episodes"], doc["partial"] = doc["episodes"][:2], True  # two episodes keep the test short
-    write_submission(doc, tmp_path / "two.ex2sub")
+    write_submission(doc | {"episodes": doc["episodes"][:2], "partial": True},  # two episodes keep the test short
+                     tmp_path / "two.ex2sub")
     assert bench(["score", str(tmp_path / "two.ex2sub"), "--out", str(tmp_path / "replay")]) == 0
-    replayed = json.loads((tmp_path / "replay" / "results.json").read_text())["per_episode"]
-    row = {p["episode"]: p for p in json.loads((root / "benchmark" / "results" / "random-test-216.json").read_text())
-           ["per_episode"]}
-    assert len(replayed) == 2 and all(p == row[p["episode"]] for p in replayed)
+    replayed = json.loads((tmp_path / "replay" / "results.json").read_text())
+    row = json.loads((root / "benchmark" / "results" / "random-test-216.json").read_text())
+    assert len(replayed["per_episode"]) == 2 and row_disagreement(row, doc, replayed) is None

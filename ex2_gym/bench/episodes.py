@@ -36,13 +36,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any, Final
+from typing import Annotated, Any, Final, Literal
 
 import numpy as np
+from pydantic import Field, field_validator
+
+from ex2_gym.schema import Document, Finite, NonEmptyStr, Positive, parse_json, validate
 
 EPISODE_SET_FORMAT: Final[str] = "ex2-episode-set"
 EPISODE_SET_VERSION: Final[int] = 2
-READABLE_VERSIONS: Final[tuple[int, ...]] = (1, 2)
 #: Where :func:`main` writes the shipped sets (the package's own folder, in a checkout).
 #: What a set's name may be: it names output folders (``bench-runs/<agent>-<set>``).
 SET_NAME: Final[re.Pattern[str]] = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
@@ -231,12 +233,7 @@ def load_episode_set(name_or_path: str) -> tuple[dict[str, Any], list[Episode]]:
             text = path.read_text()
         except (OSError, UnicodeDecodeError) as exc:
             raise EpisodeSetError(f"{path}: cannot read the episode set ({exc})") from None
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise EpisodeSetError(f"{where}: not valid JSON ({exc})") from None
-    except RecursionError:
-        raise EpisodeSetError(f"{where}: JSON nested too deeply to be an episode set") from None
+    doc = parse_json(text, where, EpisodeSetError)
     return doc, check_episode_set(doc, where)
 
 
@@ -245,53 +242,57 @@ MAX_START_COORDINATE: Final[float] = 1e4
 MAX_START_YAW: Final[float] = 4 * math.pi
 
 
-def _episode(e: Any, where: str) -> Episode:
-    """One episode of a set file, every field strictly typed (an integer refuses ``1.7`` and
-    ``"40"``; coordinates are finite and within :data:`MAX_START_COORDINATE`)."""
-    if not isinstance(e, dict):
-        raise EpisodeSetError(f"{where}: expected an object with 'id', 'scene', 'start' and 'seed', got {e!r:.60}")
-    for key in ("id", "scene"):
-        if not isinstance(e.get(key), str) or not e[key]:
-            raise EpisodeSetError(f"{where}.{key}: expected a non-empty string, got {e.get(key)!r:.60}")
-    seed = e.get("seed")
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
-        raise EpisodeSetError(f"{where}.seed: expected an integer in 0..2**32-1, got {seed!r:.60}")
-    start = e.get("start")
-    if not isinstance(start, list) or len(start) != 3 or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in start):
-        raise EpisodeSetError(f"{where}.start: expected [x, y, yaw], three finite numbers, got {start!r:.80}")
-    if max(abs(start[0]), abs(start[1])) > MAX_START_COORDINATE or abs(start[2]) > MAX_START_YAW:
-        raise EpisodeSetError(f"{where}.start: {start!r:.80} is out of range (|x|, |y| <= {MAX_START_COORDINATE:g} m, "
-                              f"|yaw| <= 4 pi rad)")
-    return Episode(e["id"], e["scene"], (float(start[0]), float(start[1]), float(start[2])), seed)
+class SetEpisode(Document):
+    """One episode of a set file (``episodes[k]``)."""
+
+    id: NonEmptyStr
+    scene: NonEmptyStr
+    start: Annotated[list[Finite], Field(min_length=3, max_length=3)]  # [x, y, yaw]: m, m, rad
+    seed: Annotated[int, Field(ge=0, lt=2**32)]  # seeds the agent's reset
+
+    @field_validator("start", mode="before")
+    @classmethod
+    def _three(cls, start: Any) -> Any:
+        if not isinstance(start, list) or len(start) != 3:
+            raise ValueError("expected [x, y, yaw], three finite numbers")
+        return start
+
+    @field_validator("start")
+    @classmethod
+    def _in_range(cls, start: list[float]) -> list[float]:
+        if max(abs(start[0]), abs(start[1])) > MAX_START_COORDINATE or abs(start[2]) > MAX_START_YAW:
+            raise ValueError(f"out of range (|x|, |y| <= {MAX_START_COORDINATE:g} m, |yaw| <= 4 pi rad)")
+        return start
+
+
+class EpisodeSetDocument(Document):
+    """An episode set file (the module docstring gives the format)."""
+
+    format: Literal["ex2-episode-set"]
+    version: Literal[1, 2]
+    name: str
+    steps: Positive  # steps per episode (the standard sets use 1000)
+    episodes: Annotated[list[SetEpisode], Field(min_length=1)]
+    checksum: str
+
+    @field_validator("name")
+    @classmethod
+    def _safe_name(cls, name: str) -> str:
+        if not SET_NAME.fullmatch(name):
+            raise ValueError("it names output folders, so it must use letters, digits, '.', '_' and '-' only "
+                             "(draw the set again with such a name)")
+        return name
 
 
 def check_episode_set(doc: Any, where: str) -> list[Episode]:
-    """The episodes of set document ``doc`` after every check; ``where`` names it in errors."""
-    if not isinstance(doc, dict) or doc.get("format") != EPISODE_SET_FORMAT or \
-            doc.get("version") not in READABLE_VERSIONS:
-        raise EpisodeSetError(f"{where}: expected format {EPISODE_SET_FORMAT!r} version "
-                              f"{' or '.join(map(str, READABLE_VERSIONS))}")
-    name = doc.get("name")
-    if not isinstance(name, str) or not SET_NAME.fullmatch(name):
-        raise EpisodeSetError(f"{where}: field 'name' is {name!r}; it names output folders, so it must use letters, "
-                              "digits, '.', '_' and '-' only (draw the set again with such a name)")
-    steps = doc.get("steps")
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-        raise EpisodeSetError(f"{where}: field 'steps' is {steps!r}; expected a positive integer number of steps "
-                              "per episode (the standard sets use 1000)")
-    eps = doc.get("episodes")
-    if not isinstance(eps, list):
-        raise EpisodeSetError(f"{where}: field 'episodes' is {type(eps).__name__ if eps is not None else 'missing'}; "
-                              "expected a list of episodes ({'id', 'scene', 'start', 'seed'})")
-    if not eps:
-        raise EpisodeSetError(f"{where}: field 'episodes' is empty; a set needs at least one episode")
-    expected = (set_checksum(doc) if doc["version"] >= 2 else _checksum_v1(eps)) if isinstance(eps, list) else None
-    if expected is None or expected != doc.get("checksum"):
+    """The episodes of set document ``doc`` after every check (:class:`EpisodeSetDocument`, then
+    its checksum, unique ids and scene paths); ``where`` names it in errors."""
+    checked = validate(EpisodeSetDocument, doc, where, EpisodeSetError, what="an episode set")
+    expected = set_checksum(doc) if checked.version >= 2 else _checksum_v1(doc["episodes"])
+    if expected != checked.checksum:
         raise EpisodeSetError(f"{where}: checksum mismatch: the set was edited; restore the file "
                               "or draw a new set with a new name")
-    assert isinstance(eps, list)  # the checksum above needs the list
-    episodes = [_episode(e, f"{where}: episodes[{k}]") for k, e in enumerate(eps)]
+    episodes = [Episode(e.id, e.scene, (e.start[0], e.start[1], e.start[2]), e.seed) for e in checked.episodes]
     if len({e.id for e in episodes}) != len(episodes):
         raise EpisodeSetError(f"{where}: two episodes share an id; draw the set again")
     if doc.get("scene_paths") == "relative":

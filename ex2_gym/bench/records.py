@@ -30,16 +30,111 @@ import itertools
 import json
 import math
 from pathlib import Path
-from typing import Any, Final
+from typing import Annotated, Any, Final, Literal
+
+from pydantic import Field, model_validator
+
+from ex2_gym.schema import (
+    Count,
+    Document,
+    Finite,
+    Fraction,
+    NonEmptyStr,
+    NonNegative,
+    Positive,
+    Text,
+    parse_json,
+    validate,
+)
 
 RECORD_FORMAT: Final[str] = "ex2-episode-record"
 RECORD_VERSION: Final[int] = 3
-READABLE_VERSIONS: Final[tuple[int, ...]] = (1, 2, 3)
-_REQUIRED: Final[dict[str, type | tuple[type, ...]]] = {
-    "episode": str, "scene": str, "start": list, "seed": int, "agent": dict, "episode_set": dict,
-    "reference": str, "steps": int, "actions": str, "poses": list, "collisions": int,
-    "area_seen": list, "surprisal": list, "objects_seen": int, "objects_total": int,
-}
+#: What one step can add to ``new_area`` at most (m²): far beyond any view.
+MAX_NEW_AREA: Final[float] = 1e6
+_FIX: Final[str] = "; delete the file to run that episode again"
+
+Pose = Annotated[list[Finite], Field(min_length=3, max_length=3)]  # [x, y, yaw]
+
+
+class Decision(Document):
+    """One speaker decision (``decisions[k]``): the step, O and D of the view, and for a run
+    with a captioner the caption and the category fractions of its view."""
+
+    step: Positive
+    objects: Count
+    depth: Finite
+    text: Text | None = None
+    category_fractions: dict[str, Fraction] | None = None
+
+
+class EpisodeRecord(Document):
+    """An episode record, versions 1 to 3 (the module docstring gives the fields)."""
+
+    format: Literal["ex2-episode-record"]
+    version: Literal[1, 2, 3]
+    episode: NonEmptyStr
+    scene: NonEmptyStr
+    start: Pose
+    seed: Count
+    agent: dict[str, Any]
+    episode_set: dict[str, Any]
+    reference: str
+    steps: Positive
+    actions: Annotated[str, Field(pattern=r"^[012]*$")]
+    poses: list[Pose]
+    collisions: Count
+    area_seen: list[NonNegative]
+    surprisal: list[NonNegative]
+    objects_seen: Count
+    objects_total: Count
+    speaker_period: Positive | None = None
+    decisions: list[Decision] | None = None
+    captioner: dict[str, Any] | None = None
+    new_area: list[Annotated[float, Field(ge=0, lt=MAX_NEW_AREA, allow_inf_nan=False)]] | None = None
+
+    @model_validator(mode="after")
+    def _consistent(self) -> EpisodeRecord:
+        """What the runner writes: one action, pose and surprisal per step, an area that never
+        shrinks, no more objects seen than the house holds, and per version what it adds."""
+        n = self.steps
+        if not len(self.actions) == len(self.poses) == len(self.surprisal) == n:
+            raise ValueError(f"'actions', 'poses' and 'surprisal' must each hold 'steps' ({n}) entries, not "
+                             f"{len(self.actions)}, {len(self.poses)} and {len(self.surprisal)}")
+        if any(b < a for a, b in itertools.pairwise(self.area_seen)):
+            raise ValueError("'area_seen' must be areas (m² >= 0) that never shrink")
+        if self.objects_seen > self.objects_total:
+            raise ValueError(f"'objects_seen' {self.objects_seen} must be between 0 and 'objects_total' "
+                             f"{self.objects_total}")
+        if self.collisions > n:
+            raise ValueError(f"'collisions' {self.collisions} must be between 0 and the {n} steps")
+        if self.version >= 2:
+            self._check_decisions()
+        if self.version >= 3:
+            self._check_new_area()
+        return self
+
+    def _check_decisions(self) -> None:
+        if self.decisions is None or self.speaker_period is None:
+            raise ValueError("a version-2 record needs 'speaker_period' and a 'decisions' list")
+        captioned = self.captioner is not None
+        for k, d in enumerate(self.decisions):
+            if d.step > self.steps:
+                raise ValueError(f"decisions[{k}].step is {d.step}; expected a step in 1..{self.steps}")
+            if captioned and (d.text is None or d.category_fractions is None):
+                raise ValueError(f"decisions[{k}] needs 'text' and 'category_fractions' (the run has a captioner)")
+            if d.category_fractions is not None and sum(d.category_fractions.values()) > 1.0 + 1e-3:
+                raise ValueError(f"decisions[{k}].category_fractions add up to "
+                                 f"{sum(d.category_fractions.values()):.3f}; shares of one view add up to at most 1")
+
+    def _check_new_area(self) -> None:
+        new = self.new_area
+        if new is None or len(new) != self.steps:
+            raise ValueError(f"a version-3 record needs 'new_area', one area in m² (>= 0) per step ({self.steps})")
+        end = self.area_seen[-1] if self.area_seen else 0.0
+        first_view, most = end - sum(new), first_view_max_area()
+        if not -1e-3 <= first_view <= most:
+            raise ValueError(f"'area_seen' ends at {end!r} m² but the steps' 'new_area' add up to {sum(new):.2f} m² "
+                             f"(the first view can add at most {most:.1f} m²)")
 
 
 def first_view_max_area() -> float:
@@ -76,90 +171,21 @@ def matches_episode(doc: dict[str, Any], episode: Any, spec: dict[str, Any]) -> 
 
 
 def read_record(path: Path) -> dict[str, Any]:
+    """A record file, checked against :class:`EpisodeRecord`; raises
+    :class:`EpisodeRecordError` naming the file, the field and the fix."""
     try:
-        doc = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
-        raise EpisodeRecordError(
-            f"{path}: corrupt episode record ({type(exc).__name__}: {exc}); delete the file to run that episode again"
-        ) from None
+        text = path.read_text()
+    except UnicodeDecodeError as exc:
+        raise EpisodeRecordError(f"{path}: corrupt episode record (not UTF-8: {exc}){_FIX}") from None
     except OSError as exc:
         raise EpisodeRecordError(f"{path}: cannot read the episode record ({exc.strerror}); rerun the same command "
                                  "to record that episode again") from None
-    if not isinstance(doc, dict) or doc.get("format") != RECORD_FORMAT:
-        raise EpisodeRecordError(f"{path}: field 'format' must be {RECORD_FORMAT!r}; delete the file to rerun it")
-    if doc.get("version") not in READABLE_VERSIONS:
-        raise EpisodeRecordError(f"{path}: field 'version' is {doc.get('version')!r}, this ex2_gym reads "
-                                 f"{' and '.join(map(str, READABLE_VERSIONS))}; rerun into a new --out folder")
-    for key, typ in _REQUIRED.items():
-        if not isinstance(doc.get(key), typ):
-            raise EpisodeRecordError(f"{path}: field {key!r} missing or not {getattr(typ, '__name__', typ)}; "
-                                     "delete the file to run that episode again")
-    if len(doc["actions"]) != doc["steps"] or len(doc["surprisal"]) != doc["steps"] or \
-            len(doc["poses"]) != doc["steps"] or set(doc["actions"]) - set("012"):
-        raise EpisodeRecordError(f"{path}: 'actions', 'poses' and 'surprisal' must each hold 'steps' "
-                                 f"({doc['steps']}) entries; delete the file to run that episode again")
-    _check_values(path, doc)
-    if doc["version"] >= 2:
-        _check_decisions(path, doc)
-    if doc["version"] >= 3:
-        new = doc.get("new_area")
-        if not isinstance(new, list) or len(new) != doc["steps"] or not all(
-                isinstance(a, (int, float)) and not isinstance(a, bool) and 0.0 <= a < 1e6 for a in new):
-            raise EpisodeRecordError(f"{path}: a version-3 record needs 'new_area', one area in m² (≥ 0) per step "
-                                     f"({doc['steps']}); delete the file to run that episode again")
-        first_view, most = (doc["area_seen"][-1] if doc["area_seen"] else 0.0) - sum(new), first_view_max_area()
-        if not -1e-3 <= first_view <= most:
-            raise EpisodeRecordError(
-                f"{path}: 'area_seen' ends at {doc['area_seen'][-1] if doc['area_seen'] else 0.0!r} m² but the "
-                f"steps' 'new_area' add up to {sum(new):.2f} m² (the first view can add at most "
-                f"{most:.1f} m²); delete the file to run that episode again")
+    doc = parse_json(text, f"{path}: corrupt episode record", EpisodeRecordError, _FIX)
+    if isinstance(doc, dict) and doc.get("format") == RECORD_FORMAT and doc.get("version") not in (1, 2, 3):
+        raise EpisodeRecordError(f"{path}: field 'version' is {doc.get('version')!r}, this ex2_gym reads 1, 2 and 3; "
+                                 "rerun into a new --out folder")
+    validate(EpisodeRecord, doc, str(path), EpisodeRecordError, _FIX, what="an episode record")
     return doc
-
-
-def _finite(v: Any, low: float = -math.inf) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= low
-
-
-def _check_values(path: Path, doc: dict[str, Any]) -> None:
-    """What a record's numbers can be: what the runner writes, so that a record edited by hand
-    (or damaged) is refused on resume instead of reported as it is."""
-    fix = "; delete the file to run that episode again"
-    if not all(_finite(v, 0.0) for v in doc["surprisal"]):
-        bad = next(v for v in doc["surprisal"] if not _finite(v, 0.0))
-        raise EpisodeRecordError(f"{path}: field 'surprisal' holds {bad!r}; expected finite values >= 0{fix}")
-    if not all(isinstance(p, list) and len(p) == 3 and all(_finite(v) for v in p) for p in doc["poses"]):
-        raise EpisodeRecordError(f"{path}: field 'poses' must hold [x, y, yaw] of finite numbers per step{fix}")
-    area = doc["area_seen"]
-    if not all(_finite(a, 0.0) for a in area) or any(b < a for a, b in itertools.pairwise(area)):
-        raise EpisodeRecordError(f"{path}: field 'area_seen' must be finite areas (m² >= 0) that never shrink{fix}")
-    seen, total = doc["objects_seen"], doc["objects_total"]
-    if isinstance(seen, bool) or isinstance(total, bool) or not 0 <= seen <= total:
-        raise EpisodeRecordError(f"{path}: 'objects_seen' {seen!r} must be between 0 and 'objects_total' "
-                                 f"{total!r}{fix}")
-    if isinstance(doc["collisions"], bool) or not 0 <= doc["collisions"] <= doc["steps"]:
-        raise EpisodeRecordError(f"{path}: 'collisions' {doc['collisions']!r} must be between 0 and the "
-                                 f"{doc['steps']} steps{fix}")
-
-
-def _check_decisions(path: Path, doc: dict[str, Any]) -> None:
-    decisions = doc.get("decisions")
-    if not isinstance(decisions, list) or not isinstance(doc.get("speaker_period"), int):
-        raise EpisodeRecordError(f"{path}: a version-2 record needs 'speaker_period' and a 'decisions' list; "
-                                 "delete the file to run that episode again")
-    captioned = doc.get("captioner") is not None
-    for k, d in enumerate(decisions):
-        ok = (isinstance(d, dict) and isinstance(d.get("step"), int) and 0 < d["step"] <= doc["steps"]
-              and isinstance(d.get("objects"), int) and isinstance(d.get("depth"), (int, float)))
-        if ok and captioned:
-            fr = d.get("category_fractions")
-            ok = isinstance(d.get("text"), str) and isinstance(fr, dict) and all(
-                _finite(v, 0.0) and v <= 1.0 for v in fr.values()) and sum(fr.values()) <= 1.0 + 1e-3
-        if not ok:
-            raise EpisodeRecordError(f"{path}: decision {k} ({d!r:.80}) must have an integer 'step' in "
-                                     f"1..{doc['steps']}, 'objects' and 'depth'"
-                                     + (", 'text' and 'category_fractions' (shares of the view in [0, 1], "
-                                        "adding up to at most 1)" if captioned else "")
-                                     + "; delete the file to run that episode again")
 
 
 def write_record(path: Path, doc: dict[str, Any]) -> None:

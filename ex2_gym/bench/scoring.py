@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 from ex2_gym.bench.arguments import UsageError
 
@@ -98,11 +99,24 @@ def submit_main(argv: list[str]) -> int:
     return 0
 
 
+#: How closely a replay's per-episode scores must equal a board row's: integers and text
+#: exactly, numbers to this relative tolerance. The reference model's float32 sums can differ in
+#: the seventh significant digit from one CPU to another (torch picks kernels by instruction set):
+#: the random row replayed on an AVX2 machine gives surprisal 45.1502094 for the row's 45.1502128.
+REPLAY_RTOL: Final[float] = 1e-5
+
+
+def _same_score(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, (int, float)) and not isinstance(b, bool):
+        return math.isclose(a, b, rel_tol=REPLAY_RTOL, abs_tol=1e-9)
+    return bool(a == b)
+
+
 def row_disagreement(row: dict[str, Any], doc: dict[str, Any], replayed: dict[str, Any]) -> str | None:
     """Why a replay does not re-verify a board row (``benchmark/results/*.json``), or None: the
     submission must be the row's (its :func:`~ex2_gym.bench.submission.content_sha256`, or for a
     row published before that was recorded, the file's SHA-256) and each replayed episode's
-    scores must equal the row's, exactly."""
+    scores must equal the row's (numbers within :data:`REPLAY_RTOL`)."""
     from ex2_gym.bench.submission import content_sha256
 
     v = row.get("verification") or {}
@@ -114,8 +128,9 @@ def row_disagreement(row: dict[str, Any], doc: dict[str, Any], replayed: dict[st
     theirs = {p["episode"]: p for p in row["per_episode"]}
     for p in replayed["per_episode"]:
         q = theirs.get(p["episode"])
-        if q != p:
-            field = next((k for k in p if q is not None and q.get(k) != p[k]), "episode")
+        field = "episode" if q is None or set(q) != set(p) else \
+            next((k for k in p if not _same_score(p[k], q[k])), None)
+        if field is not None:
             return (f"episode {p['episode']}: {field} {p.get(field)!r} from the replay, "
                     f"{None if q is None else q.get(field)!r} on the row")
     return None
@@ -160,14 +175,12 @@ def _read_row(path: Path) -> dict[str, Any]:
 def _read_checked(path: Path, split: str | None, scene_root_arg: str | None) -> tuple[Any, ...]:
     """The submission (checked against its episode set), its SHA-256, the set and its scenes' root."""
     from ex2_gym.bench.episodes import EpisodeSetError, scene_root
-    from ex2_gym.bench.submission import SubmissionError, check_submission, read_submission
+    from ex2_gym.bench.submission import SubmissionError, check_header, check_submission, read_submission
 
     where = str(path)
     try:
         doc, sha = read_submission(path)
-        if not isinstance(doc, dict):
-            raise SubmissionError(f"{where}: holds a JSON {type(doc).__name__}, not a submission (an object with "
-                                  "'format': 'ex2-submission'); pack a run with ex2-bench submit")
+        check_header(doc, where)
         es = doc.get("episode_set")
         set_name = es.get("name") if isinstance(es, dict) else None
         if not isinstance(set_name, str):

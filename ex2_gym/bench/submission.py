@@ -34,9 +34,12 @@ import json
 import math
 import zlib
 from pathlib import Path
-from typing import Any, Final
+from typing import Annotated, Any, Final, Literal
+
+from pydantic import Field, field_validator
 
 from ex2_gym.bench.episodes import Episode
+from ex2_gym.schema import Document, Positive, json_type, validate
 
 SUBMISSION_FORMAT: Final[str] = "ex2-submission"
 SUBMISSION_VERSION: Final[int] = 1
@@ -133,133 +136,150 @@ def read_submission(path: Path) -> tuple[dict[str, Any], str]:
     return doc, hashlib.sha256(raw).hexdigest()
 
 
+class SubmittedAgent(Document):
+    """``agent``: the submitter's declarations, and the spec and options the run used."""
+
+    name: str
+    spec: str
+    options: dict[str, Any]
+    description: str = ""
+    track: Literal["standard", "privileged"]
+
+    @field_validator("name")
+    @classmethod
+    def _safe(cls, name: str) -> str:
+        from ex2_gym.bench.arguments import SAFE_NAME
+
+        if not SAFE_NAME.fullmatch(name):
+            raise ValueError("use letters, digits, '.', '_', '-' and '+' only (it names files)")
+        return name
+
+
+class SubmittedCaptioner(Document):
+    """``captioner``: what described the views, at which resolution, and its provenance."""
+
+    spec: str
+    options: dict[str, Any]
+    resolution: Annotated[list[Annotated[int, Field(ge=8, le=1024)]], Field(min_length=2, max_length=2)]
+    privileged: bool
+    provenance: dict[str, Any] | None = None
+
+    @field_validator("provenance", mode="before")
+    @classmethod
+    def _small(cls, prov: Any) -> Any:
+        from ex2_gym.captioning import MAX_PROVENANCE_CHARS
+
+        if not isinstance(prov, dict) or len(json.dumps(prov)) > MAX_PROVENANCE_CHARS:
+            raise ValueError(f"expected an object of at most {MAX_PROVENANCE_CHARS:,} characters as JSON; declare "
+                             "the weights' checksum, steps, wall time and command only")
+        return prov
+
+
+class SubmittedCaption(Document):
+    step: Positive
+    text: Any  # checked with the captioner's own rules (ex2_gym.captioning.check_captions)
+
+
+class SubmittedEpisode(Document):
+    """``episodes[k]``: the actions, one caption per speaker decision, and optional claims."""
+
+    id: str
+    actions: str
+    captions: list[SubmittedCaption] | None = None
+    claimed: dict[str, Any] | None = None
+
+
+class SubmittedSet(Document):
+    name: str
+    checksum: str
+
+
+class Submission(Document):
+    """A submission file (the module docstring gives the format)."""
+
+    format: Literal["ex2-submission"]
+    version: Positive
+    agent: SubmittedAgent
+    episode_set: SubmittedSet
+    steps: Positive
+    partial: bool = False
+    speaker_period: Positive
+    captioner: SubmittedCaptioner | None = None
+    episodes: Annotated[list[SubmittedEpisode], Field(min_length=1)]
+
+
+def check_header(doc: Any, where: str) -> None:
+    """``doc`` is a submission of a format version this ex2-gym reads."""
+    if isinstance(doc, dict) and doc.get("format") == SUBMISSION_FORMAT and \
+            isinstance(doc.get("version"), int) and doc["version"] > SUBMISSION_VERSION:
+        raise SubmissionError(f"{where}: submission format version {doc['version']} is newer than this ex2-gym reads "
+                              f"({SUBMISSION_VERSION}); upgrade ex2-gym to score it")
+    if not isinstance(doc, dict) or doc.get("format") != SUBMISSION_FORMAT:
+        what = f"JSON {json_type(doc)}" if not isinstance(doc, dict) else f"format {doc.get('format')!r:.40}"
+        raise SubmissionError(f"{where}: holds a {what}, not a submission (field 'format' must be "
+                              f"{SUBMISSION_FORMAT!r}); pack a run with ex2-bench submit")
+
+
 def check_submission(doc: Any, where: str, set_doc: dict[str, Any], set_episodes: list[Episode]) -> None:
-    """Every check that needs no replay; raises :class:`SubmissionError` naming the field."""
-    _check_header(doc, where)
-    _check_agent(doc.get("agent"), where)
-    _check_set(doc, where, set_doc)
-    period = doc.get("speaker_period")
-    if isinstance(period, bool) or not isinstance(period, int) or period < 1:
-        raise SubmissionError(f"{where}: field 'speaker_period' is {period!r}; expected a positive integer")
-    cap = doc.get("captioner")
-    if cap is not None:
-        _check_captioner(cap, where)
-    eps = doc.get("episodes")
-    if not isinstance(eps, list) or not eps:
-        raise SubmissionError(f"{where}: field 'episodes' must be a non-empty list")
+    """Every check that needs no replay (:func:`check_header`, :class:`Submission`, then the
+    set it names, its episodes and captions); raises :class:`SubmissionError` naming the field."""
+    check_header(doc, where)
+    sub = validate(Submission, doc, where, SubmissionError, what="a submission")
+    _check_set(sub, where, set_doc)
     in_set = {e.id for e in set_episodes}
     seen: set[str] = set()
-    for k, e in enumerate(eps):
-        eid = e.get("id") if isinstance(e, dict) else None
-        if not isinstance(eid, str):
-            raise SubmissionError(f"{where}: episode {k} has no string 'id'")
-        at = f"{where}: episode {eid!r}"
-        if eid not in in_set:
+    for e in sub.episodes:
+        at = f"{where}: episode {e.id!r}"
+        if e.id not in in_set:
             raise SubmissionError(f"{at} is not in set {set_doc['name']!r}")
-        if eid in seen:
+        if e.id in seen:
             raise SubmissionError(f"{at} appears twice")
-        seen.add(eid)
-        _check_episode(e, at, doc["steps"], period, cap)
+        seen.add(e.id)
+        _check_episode(e, at, sub)
     missing = [e.id for e in set_episodes if e.id not in seen]
-    if missing and doc.get("partial") is not True:
+    if missing and not sub.partial:
         shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
         raise SubmissionError(f"{where}: misses {len(missing)} episodes of set {set_doc['name']!r} ({shown}) but "
                               "is not marked 'partial'; pack the whole run, or pack it with --partial")
-    if not missing and doc.get("partial") is True:
+    if not missing and sub.partial:
         raise SubmissionError(f"{where}: is marked 'partial' but covers the whole set; pack it again without --partial")
 
 
-def _check_header(doc: Any, where: str) -> None:
-    if not isinstance(doc, dict) or doc.get("format") != SUBMISSION_FORMAT:
-        raise SubmissionError(f"{where}: field 'format' must be {SUBMISSION_FORMAT!r}; pack a run with "
-                              "ex2-bench submit")
-    version = doc.get("version")
-    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-        raise SubmissionError(f"{where}: field 'version' is {version!r}; expected {SUBMISSION_VERSION}")
-    if version > SUBMISSION_VERSION:
-        raise SubmissionError(f"{where}: submission format version {version} is newer than this ex2-gym reads "
-                              f"({SUBMISSION_VERSION}); upgrade ex2-gym to score it")
-
-
-def _check_agent(agent: Any, where: str) -> None:
-    from ex2_gym.bench.arguments import SAFE_NAME
-
-    if not isinstance(agent, dict):
-        raise SubmissionError(f"{where}: field 'agent' is {agent!r}; expected an object with 'name', 'spec', "
-                              "'options' and 'track'")
-    got_name = agent.get("name")
-    if not isinstance(got_name, str) or not SAFE_NAME.fullmatch(got_name):
-        raise SubmissionError(f"{where}: field 'agent.name' is {got_name!r}; use letters, digits, '.', '_', '-' "
-                              "and '+' only (it names files)")
-    if not isinstance(agent.get("spec"), str) or not isinstance(agent.get("options"), dict) or \
-            agent.get("track") not in ("standard", "privileged") or not isinstance(agent.get("description", ""), str):
-        raise SubmissionError(f"{where}: field 'agent' needs 'spec' (string), 'options' (object), 'description' "
-                              "(string) and 'track' ('standard' or 'privileged')")
-
-
-def _check_set(doc: dict[str, Any], where: str, set_doc: dict[str, Any]) -> None:
-    es = doc.get("episode_set")
-    if not isinstance(es, dict) or es.get("name") != set_doc["name"]:
-        got_set = es.get("name") if isinstance(es, dict) else es
-        raise SubmissionError(f"{where}: field 'episode_set.name' is {got_set!r}, the set given is "
+def _check_set(sub: Submission, where: str, set_doc: dict[str, Any]) -> None:
+    if sub.episode_set.name != set_doc["name"]:
+        raise SubmissionError(f"{where}: field 'episode_set.name' is {sub.episode_set.name!r}, the set given is "
                               f"{set_doc['name']!r}")
-    if es.get("checksum") != set_doc["checksum"]:
-        raise SubmissionError(f"{where}: field 'episode_set.checksum' {str(es.get('checksum'))[:16]}... does not match "
-                              f"the shipped set {set_doc['name']!r} ({set_doc['checksum'][:16]}...): the run used "
-                              "another version of the set; run the agent on the shipped set again")
-    steps = doc.get("steps")
-    if isinstance(steps, bool) or not isinstance(steps, int):
-        raise SubmissionError(f"{where}: field 'steps' is {steps!r}; expected an integer ({set_doc['steps']} for set "
-                              f"{set_doc['name']!r})")
-    if steps != set_doc["steps"]:
-        raise SubmissionError(f"{where}: field 'steps' is {steps!r}, set {set_doc['name']!r} has {set_doc['steps']}")
+    if sub.episode_set.checksum != set_doc["checksum"]:
+        raise SubmissionError(f"{where}: field 'episode_set.checksum' {sub.episode_set.checksum[:16]}... does not "
+                              f"match the shipped set {set_doc['name']!r} ({set_doc['checksum'][:16]}...): the run "
+                              "used another version of the set; run the agent on the shipped set again")
+    if sub.steps != set_doc["steps"]:
+        raise SubmissionError(f"{where}: field 'steps' is {sub.steps!r}, set {set_doc['name']!r} has "
+                              f"{set_doc['steps']}")
 
 
-def _check_captioner(cap: Any, where: str) -> None:
-    res = cap.get("resolution") if isinstance(cap, dict) else None
-    if not (isinstance(cap, dict) and isinstance(cap.get("spec"), str) and isinstance(cap.get("options"), dict)
-            and isinstance(res, list) and len(res) == 2
-            and all(isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 1024 for v in res)
-            and isinstance(cap.get("privileged"), bool)):
-        raise SubmissionError(f"{where}: field 'captioner' must be null or hold 'spec', 'options', 'resolution' "
-                              "([width, height], 8..1024 pixels) and 'privileged' (true/false)")
-    if "provenance" in cap:
-        from ex2_gym.captioning import MAX_PROVENANCE_CHARS
-
-        prov = cap["provenance"]
-        if not isinstance(prov, dict) or len(json.dumps(prov)) > MAX_PROVENANCE_CHARS:
-            raise SubmissionError(f"{where}: field 'captioner.provenance' must be an object of at most "
-                                  f"{MAX_PROVENANCE_CHARS:,} characters as JSON (got {type(prov).__name__}); "
-                                  "declare the weights' checksum, steps, wall time and command only")
-
-
-def _check_episode(e: dict[str, Any], at: str, steps: int, period: int, cap: dict[str, Any] | None) -> None:
-    """One episode's actions, captions (one per speaker decision) and claims."""
-    actions = e.get("actions")
-    if not isinstance(actions, str) or len(actions) != steps or set(actions) - set("012"):
-        got = f"{len(actions)} characters" if isinstance(actions, str) else type(actions).__name__
-        bad = sorted(set(actions) - set("012"))[:3] if isinstance(actions, str) else []
+def _check_episode(e: SubmittedEpisode, at: str, sub: Submission) -> None:
+    """One episode's actions and captions (one per speaker decision)."""
+    steps = sub.steps
+    if len(e.actions) != steps or set(e.actions) - set("012"):
+        bad = sorted(set(e.actions) - set("012"))[:3]
         raise SubmissionError(f"{at}: field 'actions' must be {steps} characters of 0 (forward), 1 (left) and "
-                              f"2 (right); got {got}" + (f" with {bad}" if bad else ""))
-    captions = e.get("captions")
-    if cap is None:
-        if captions is not None:
+                              f"2 (right); got {len(e.actions)} characters" + (f" with {bad}" if bad else ""))
+    if sub.captioner is None:
+        if e.captions is not None:
             raise SubmissionError(f"{at}: has 'captions' but the submission names no 'captioner'")
-    else:
-        _check_captions(captions, at, steps, period, cap)
-    claimed = e.get("claimed")
-    if claimed is not None and not isinstance(claimed, dict):
-        raise SubmissionError(f"{at}: field 'claimed' must be an object or absent")
+        return
+    if e.captions is None:
+        raise SubmissionError(f"{at}: field 'captions' is missing; a submission with a 'captioner' holds one caption "
+                              "per speaker decision")
+    _check_captions(e.captions, at, steps, sub.speaker_period, sub.captioner.spec)
 
 
-def _check_captions(captions: Any, at: str, steps: int, period: int, cap: dict[str, Any]) -> None:
+def _check_captions(captions: list[SubmittedCaption], at: str, steps: int, period: int, spec: str) -> None:
     from ex2_gym.captioning import CaptionerError, check_captions
 
-    if not isinstance(captions, list) or not all(isinstance(c, dict) and isinstance(c.get("step"), int)
-                                                 for c in captions):
-        raise SubmissionError(f"{at}: field 'captions' must be a list of {{'step', 'text'}}")
     decision_steps = list(range(period, steps + 1, period))
-    got_steps = [c["step"] for c in captions]
+    got_steps = [c.step for c in captions]
     if got_steps != decision_steps:
         wrong = next((s for s, d in zip(got_steps, decision_steps) if s != d),
                      got_steps[len(decision_steps)] if len(got_steps) > len(decision_steps) else None)
@@ -269,7 +289,7 @@ def _check_captions(captions: Any, at: str, steps: int, period: int, cap: dict[s
                               + (f"step {wrong} is out of place" if wrong is not None else
                                  f"got {len(got_steps)} of {len(decision_steps)}"))
     try:
-        check_captions(cap["spec"], [c.get("text") for c in captions], len(captions), at)
+        check_captions(spec, [c.text for c in captions], len(captions), at)
     except CaptionerError as exc:
         raise SubmissionError(str(exc)) from None
 
