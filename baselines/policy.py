@@ -20,10 +20,12 @@ import hashlib
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import Field, field_validator
 
+from ex2_gym.schema import Document, parse_json, validate
 from ex2_gym.wrappers import MODALITIES, PAPER_STACK, POLICY_INPUTS, FrameStack, policy_state, state_size
 
 CHECKPOINT_FORMAT = "ex2-policy"
@@ -35,7 +37,37 @@ class CheckpointError(ValueError):
     """A checkpoint that is missing, unreadable or does not fit the agent."""
 
 
+class PolicySection(Document):
+    inputs: str = "image"
+    kwargs: dict[str, Any] = {}
+
+    @field_validator("inputs")
+    @classmethod
+    def _known(cls, inputs: str) -> str:
+        if inputs not in POLICY_INPUTS:
+            raise ValueError(f"expected one of {', '.join(map(repr, POLICY_INPUTS))}")
+        return inputs
+
+
+class PolicyManifest(Document):
+    """What loading a version-2 checkpoint reads of ``NAME.json`` (the rest is provenance)."""
+
+    format: Literal["ex2-policy"]
+    version: Literal[2]
+    modality: str
+    policy: PolicySection = PolicySection()
+    sha256: Annotated[str, Field(pattern=r"^[0-9a-f]{64}$")]
+
+    @field_validator("modality")
+    @classmethod
+    def _modality(cls, modality: str) -> str:
+        if modality not in MODALITIES:
+            raise ValueError(f"expected one of {', '.join(map(repr, MODALITIES))}")
+        return modality
+
+
 def read_metadata(path: Path) -> dict[str, Any]:
+    """The checkpoint's ``NAME.json``, checked as :class:`PolicyManifest`."""
     meta_path = path.with_suffix(".json")
     if path.is_dir():
         raise CheckpointError(f"checkpoint {path} is a folder; pass the exported policy file (NAME.pt, with its "
@@ -45,21 +77,15 @@ def read_metadata(path: Path) -> dict[str, Any]:
             f"checkpoint {path} (and its {meta_path.name}) not found; train one with ex2-train "
             "or pass checkpoint=PATH"
         )
-    try:
-        meta = json.loads(meta_path.read_text())
-    except json.JSONDecodeError as exc:
-        raise CheckpointError(f"{meta_path}: not valid JSON ({exc})") from None
-    if meta.get("format") == CHECKPOINT_FORMAT and meta.get("version") == 1:
+    fix = "; re-export the checkpoint with ex2-train --export"
+    meta = parse_json(meta_path.read_bytes(), str(meta_path), CheckpointError, fix)
+    if isinstance(meta, dict) and meta.get("format") == CHECKPOINT_FORMAT and meta.get("version") == 1:
         raise CheckpointError(
             f"{meta_path}: a version-1 checkpoint (stable-baselines3 zip) is not loaded, because loading it "
             f"unpickles and can run code; if you trust the file, convert it with python -m baselines.policy "
             f"convert {path}")
-    if meta.get("format") != CHECKPOINT_FORMAT or meta.get("version") != CHECKPOINT_VERSION:
-        raise CheckpointError(
-            f"{meta_path}: expected format {CHECKPOINT_FORMAT!r} version {CHECKPOINT_VERSION}, got "
-            f"{meta.get('format')!r} version {meta.get('version')!r}"
-        )
-    return meta
+    validate(PolicyManifest, meta, str(meta_path), CheckpointError, fix, what="a policy checkpoint's metadata")
+    return dict(meta)
 
 
 class PolicyAgent:
@@ -178,11 +204,7 @@ def _load_weights_only(path: Path, meta: dict[str, Any], image_shape: tuple[int,
     from gymnasium import spaces
     from stable_baselines3.common.policies import ActorCriticCnnPolicy, MultiInputActorCriticPolicy
 
-    policy_meta = meta.get("policy")
-    if not isinstance(policy_meta, dict) or policy_meta.get("inputs") not in POLICY_INPUTS:
-        raise CheckpointError(f"{path.with_suffix('.json')}: field 'policy.inputs' must be one of "
-                              f"{', '.join(map(repr, POLICY_INPUTS))}, got {policy_meta!r}; re-export the checkpoint "
-                              "with ex2-train --export")
+    policy_meta = PolicySection.model_validate(meta.get("policy", {})).model_dump()
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     if meta.get("sha256") != digest:
         raise CheckpointError(f"{path}: SHA-256 {digest[:16]}... does not match its metadata's "

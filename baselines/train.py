@@ -40,6 +40,7 @@ import numpy as np
 
 from baselines.policy import CHECKPOINT_FORMAT, CHECKPOINT_VERSION
 from baselines.stopping import TrainingStopped, stop_requests
+from ex2_gym.schema import Count, Document, NonNegative, parse_json, validate
 
 
 @dataclass
@@ -280,8 +281,25 @@ def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int,  # t
     return _Monitor()
 
 
+class TrainRun(Document):
+    """A training run's ``run.json``: its arguments and command, and at each checkpoint the steps
+    trained and the wall time."""
+
+    args: dict[str, Any]
+    command: str = ""
+    steps: Count = 0
+    wall_s: NonNegative = 0.0
+
+
 def _read_json(path: Path) -> dict[str, Any]:
-    return json.loads(path.read_text()) if path.exists() else {}
+    """``run.json`` checked as :class:`TrainRun` (``{}`` for a new run)."""
+    if not path.exists():
+        return {}
+    fix = ("; it records the run's arguments: restore it, or train into a new --out (the checkpoint beside it "
+           "resumes only with its run.json)")
+    doc = parse_json(path.read_bytes(), f"ex2-train: error: {path}", SystemExit, fix)
+    validate(TrainRun, doc, f"ex2-train: error: {path}", SystemExit, fix, what="a training run's run.json")
+    return dict(doc)
 
 
 def save_checkpoint(run: Path, model, curiosity, venv, wall_s: float) -> None:  # type: ignore[no-untyped-def]

@@ -106,9 +106,10 @@ def describe(exc: ValidationError, what: str = "an object") -> str:
     if first["type"] == "missing":
         text = f"field {where!r} is missing" if where else "a field is missing"
     elif first["type"] == "value_error":
-        value = first.get("input")
-        shown = "an object" if isinstance(value, dict) else f"{value!r:.80}"
-        text = (f"field {where!r} is {shown}: " if where else "") + _expected(first)
+        value, shown = first.get("input"), ""
+        if not isinstance(value, (dict, list)) or (isinstance(value, list) and len(repr(value)) <= 60):
+            shown = f" is {value!r:.60}"
+        text = (f"field {where!r}{shown}: " if where else "") + _expected(first)
     else:
         value = first.get("input")
         shown = f"a list of {len(value)}" if isinstance(value, list) else "an object" if isinstance(value, dict) \

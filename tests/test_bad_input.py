@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import json
+import re
 
 import pytest
 
@@ -273,3 +274,64 @@ def test_a_scene_too_large_for_a_navigable_map_is_refused_before_allocating(tmp_
     obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 1e7 0 0\nf 1 2 3\nf 2 4 3\nf 1 2 5\n")
     with pytest.raises(SceneLoadError, match=r"far\.obj: the mesh spans 1e\+07 m x [0-9.]+ m across the floor"):
         load_scene(str(obj))
+
+
+@pytest.mark.parametrize(("content", "message"), [
+    ("[1, 2]", "holds a JSON array, not a run's results"),
+    ('{"name": "x"', "not valid JSON"),
+    ('{"name": 5}', "field 'name' is 5; expected a string"),
+    ('{"name": "x", "track": "gold"}', "field 'track' is 'gold'; expected 'standard' or 'privileged'"),
+])
+def test_submit_names_a_corrupt_results_file(tmp_path, one_record, capsys, content, message):
+    from ex2_gym.bench.cli import main as bench
+
+    run = one_record.parent.parent
+    (tmp_path / "run").mkdir()
+    for name in ("run.json", "records"):
+        src = run / name
+        (tmp_path / "run" / name).symlink_to(src, target_is_directory=src.is_dir())
+    (tmp_path / "run" / "results.json").write_text(content)
+    with pytest.raises(SystemExit) as stop:
+        bench(["submit", str(tmp_path / "run"), "-o", str(tmp_path / "x.ex2sub")])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2
+    assert f"{tmp_path / 'run' / 'results.json'}: {message}" in err and "Traceback" not in err
+    assert not (tmp_path / "x.ex2sub").exists()
+
+
+@pytest.mark.parametrize(("content", "message"), [
+    ("[]", "holds a JSON array, not a training run's run.json"),
+    ('{"args": 5', "not valid JSON"),
+    ('{"args": 5}', "field 'args' is 5; expected an object"),
+    ('{"args": {}, "wall_s": -1}', "field 'wall_s' is -1; expected a value >= 0"),
+])
+def test_ex2_train_names_a_corrupt_run_json_and_keeps_it(tmp_path, content, message):
+    from baselines.train import main as train
+
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "run.json").write_text(content)
+    with pytest.raises(SystemExit, match=re.escape(message)) as stop:
+        train(["--agent", "ex2", "--steps", "64", "--out", str(tmp_path / "run")])
+    assert str(stop.value).startswith(f"ex2-train: error: {tmp_path / 'run' / 'run.json'}: ")
+    assert (tmp_path / "run" / "run.json").read_text() == content and not (tmp_path / "run" / "checkpoint").exists()
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda m: m.update(modality="thermal"), "field 'modality' is 'thermal': expected one of 'rgbd', 'rgb', 'depth'"),
+    (lambda m: m["policy"].update(inputs="image+smell"), "field 'policy.inputs' is 'image+smell': expected one of"),
+    (lambda m: m.update(sha256=5), "field 'sha256' is 5; expected a string"),
+    (lambda m: m.update(version="2"), "field 'version' is '2'; expected 2"),
+    (lambda m: m.update(policy=[1]), "field 'policy' is a list of 1; expected an object"),
+])
+def test_a_checkpoint_manifest_with_a_bad_field_names_it(tmp_path, edit, message):
+    import shutil
+
+    from baselines.policy import CHECKPOINTS, CheckpointError, PolicyAgent
+
+    meta = json.loads((CHECKPOINTS / "ex2.json").read_text())
+    edit(meta)
+    shutil.copy(CHECKPOINTS / "ex2.pt", tmp_path / "mine.pt")
+    (tmp_path / "mine.json").write_text(json.dumps(meta))
+    with pytest.raises(CheckpointError) as err:
+        PolicyAgent(tmp_path / "mine.pt")
+    assert str(err.value).startswith(f"{tmp_path / 'mine.json'}: {message}")

@@ -324,8 +324,8 @@ def test_names_that_would_leave_the_output_folder_are_refused(tmp_path):
     doc = json.loads((SETS_DIR / "mini.json").read_text())
     for bad, message in (({"name": "x/../../../../tmp/elsewhere"}, "field 'name'"),
                          ({"steps": 0}, "field 'steps' is 0"), ({"steps": "abc"}, "field 'steps'"),
-                         ({"steps": 2.5}, "field 'steps'"), ({"episodes": []},
-                                                            "field 'episodes' is a list of 0; expected a non-empty list")):
+                         ({"steps": 2.5}, "field 'steps'"),
+                         ({"episodes": []}, "field 'episodes' is a list of 0; expected a non-empty list")):
         path = tmp_path / "set.json"
         path.write_text(json.dumps(doc | bad))
         with pytest.raises(EpisodeSetError, match=message):

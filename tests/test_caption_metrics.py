@@ -162,11 +162,13 @@ def _records(**cap):
 
 
 @pytest.mark.parametrize(("cap", "match"), [
-    ({"step": -1}, r"episode 'test/07#0', captions\[0\]: field 'step'"),
-    ({"text": 3}, "field 'text' must be a string"),
+    ({"step": -1}, r"r.json: field 'episodes\[0\].captions\[0\].step' is -1; expected a value >= 0"),
+    ({"text": 3}, r"captions\[0\].text' is 3; expected a string"),
     ({"category_fractions": {"sofaa": 0.1}}, "unknown category 'sofaa'"),
-    ({"category_fractions": {"bed": 1.5}}, r"\['bed'\] is 1.5"),
+    ({"category_fractions": {"bed": 1.5}}, r"category_fractions.bed' is 1.5; expected a value <= 1"),
     ({"category_fractions": [0.1] * 5}, "must have 42 entries"),
+    ({"category_fractions": {"bed": 0.9, "sofa": 0.9, "chair": 0.9}}, "add up to 2.700; shares of one view"),
+    ({"text": "a chair \ud800"}, "a lone surrogate"),
 ])
 def test_malformed_records_name_episode_field_and_problem(cap, match):
     with pytest.raises(RecordError, match=match):

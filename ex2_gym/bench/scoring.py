@@ -19,9 +19,10 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any, Final
+from typing import Any, Final, Literal
 
 from ex2_gym.bench.arguments import UsageError
+from ex2_gym.schema import Document, parse_json, validate
 
 
 def _fail(parser: argparse.ArgumentParser, msg: str) -> int:
@@ -40,6 +41,28 @@ def _set_of(name: str, split: str | None) -> tuple[dict[str, Any], list[Any]]:
     if doc["name"] != name:
         raise EpisodeSetError(f"--split {split!r} holds set {doc['name']!r}, the run is on {name!r}")
     return doc, episodes
+
+
+class RunResults(Document):
+    """What ``ex2-bench submit`` reads of a run's ``results.json``: the row's name and track."""
+
+    name: str | None = None
+    track: Literal["standard", "privileged"] = "standard"
+
+
+def _run_results(path: Path) -> RunResults:
+    """``path`` read as :class:`RunResults` (a run with no ``results.json`` yet has neither)."""
+    from ex2_gym.bench.submission import SubmissionError
+
+    if not path.is_file():
+        return RunResults()
+    fix = "; run the same ex2-bench command again to rewrite it (the records are kept)"
+    try:
+        text = path.read_bytes()
+    except OSError as exc:
+        raise SubmissionError(f"{path}: cannot read it ({exc.strerror})") from None
+    return validate(RunResults, parse_json(text, str(path), SubmissionError, fix), str(path), SubmissionError, fix,
+                    what="a run's results")
 
 
 def submit_main(argv: list[str]) -> int:
@@ -71,9 +94,11 @@ def submit_main(argv: list[str]) -> int:
         return _fail(parser, f"-o {str(args.output)!r}: a submission file ends in .ex2sub, e.g. -o my-agent.ex2sub")
     if args.output.is_dir():
         return _fail(parser, f"-o {str(args.output)!r} is a folder; name the file to write, e.g. -o my-agent.ex2sub")
-    results_path = args.run / "results.json"
-    results = json.loads(results_path.read_text()) if results_path.is_file() else {}
-    name = args.name or results.get("name")
+    try:
+        results = _run_results(args.run / "results.json")
+    except SubmissionError as exc:
+        return _fail(parser, str(exc))
+    name = args.name or results.name
     if not name or not SAFE_NAME.fullmatch(name):
         return _fail(parser, f"--name {name!r}: use letters, digits, '.', '_', '-' and '+' only (it names files)"
                      if name else "the run has no results.json yet; pass --name for its row")
@@ -87,7 +112,7 @@ def submit_main(argv: list[str]) -> int:
                    if record_path(args.run, e.id).exists()]
         if not records:
             raise SubmissionError(f"{args.run}: no episode records; run the benchmark first")
-        doc = pack(records, set_doc, set_episodes, name, args.description, results.get("track", "standard"),
+        doc = pack(records, set_doc, set_episodes, name, args.description, results.track,
                    partial=args.partial, claims=not args.no_claims)
     except (EpisodeSetError, EpisodeRecordError, SubmissionError) as exc:
         return _fail(parser, str(exc))

@@ -23,15 +23,17 @@ F1 per threshold) and the summary (mean, ci95, n per measure).
 from __future__ import annotations
 
 import json
-import math
 import os
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any, Final
+from typing import Any, Final, Literal
+
+from pydantic import field_validator
 
 from ex2_gym.metrics.captions import Caption, CaptionScoring, EpisodeScores, EpisodeSpeech
 from ex2_gym.metrics.language import MAX_CAPTION_CHARS
 from ex2_gym.metrics.stats import Summary
+from ex2_gym.schema import Count, Document, Fraction, NonEmptyStr, Text, parse_json, validate
 from ex2_gym.taxonomy import CATEGORY_INDEX, MPCAT40
 
 RECORDS_FORMAT: Final[str] = "ex2-speech-records"
@@ -43,81 +45,77 @@ class RecordError(ValueError):
     """A malformed speech record: names the file, the episode, the field and the problem."""
 
 
+class SpokenCaption(Document):
+    """``episodes[i].captions[j]``: the step, the text, and the category fractions of its view."""
+
+    step: Count
+    text: Text
+    category_fractions: dict[str, Fraction]
+
+    @field_validator("text")
+    @classmethod
+    def _short(cls, text: str) -> str:
+        if len(text) > MAX_CAPTION_CHARS:
+            raise ValueError(f"the caption has {len(text):,} characters; a caption has at most {MAX_CAPTION_CHARS:,}")
+        return text
+
+    @field_validator("category_fractions", mode="before")
+    @classmethod
+    def _named(cls, value: Any) -> Any:
+        """A 42-long list is read by mpcat40 index; names must be mpcat40's."""
+        if isinstance(value, list):
+            if len(value) != len(MPCAT40):
+                raise ValueError(f"as a list it must have {len(MPCAT40)} entries (one per mpcat40 index), "
+                                 f"not {len(value)}")
+            return {MPCAT40[i]: v for i, v in enumerate(value)}
+        if isinstance(value, dict):
+            unknown = next((k for k in value if k not in CATEGORY_INDEX), None)
+            if unknown is not None:
+                raise ValueError(f"unknown category {unknown!r}; use mpcat40 names such as 'chair', 'tv_monitor'")
+        return value
+
+    @field_validator("category_fractions")
+    @classmethod
+    def _one_view(cls, value: dict[str, float]) -> dict[str, float]:
+        if sum(value.values()) > 1.0 + 1e-3:
+            raise ValueError(f"the fractions add up to {sum(value.values()):.3f}; shares of one view add up to "
+                             "at most 1")
+        return {k: float(v) for k, v in value.items()}
+
+
+class SpokenEpisode(Document):
+    episode: NonEmptyStr
+    captions: list[SpokenCaption]
+
+    @field_validator("captions")
+    @classmethod
+    def _increasing(cls, captions: list[SpokenCaption]) -> list[SpokenCaption]:
+        for j in range(1, len(captions)):
+            if captions[j].step <= captions[j - 1].step:
+                raise ValueError(f"captions[{j}].step is {captions[j].step}, not after the previous caption's "
+                                 f"{captions[j - 1].step}")
+        return captions
+
+
+class SpeechRecords(Document):
+    """A speech-records file (the module docstring gives the format)."""
+
+    format: Literal["ex2-speech-records"]
+    version: Literal[1]
+    episodes: list[SpokenEpisode]
+
+
 def parse_speech_records(data: Any, source: str = "<records>") -> list[EpisodeSpeech]:
-    """Validate and convert a parsed speech-records document."""
-    if not isinstance(data, dict):
-        raise RecordError(f"{source}: expected a JSON object with 'format', 'version', 'episodes'")
-    if data.get("format") != RECORDS_FORMAT:
-        raise RecordError(f"{source}: field 'format' must be {RECORDS_FORMAT!r}, got {data.get('format')!r}")
-    if data.get("version") != VERSION:
-        raise RecordError(
-            f"{source}: field 'version' is {data.get('version')!r}; this ex2_gym reads version {VERSION}"
-        )
-    episodes = data.get("episodes")
-    if not isinstance(episodes, list):
-        raise RecordError(f"{source}: field 'episodes' must be a list")
+    """Validate (:class:`SpeechRecords`, unique episode names) and convert a parsed
+    speech-records document."""
+    records = validate(SpeechRecords, data, source, RecordError, what="speech records")
     out: list[EpisodeSpeech] = []
     seen: set[str] = set()
-    for i, ep in enumerate(episodes):
-        where = f"{source}: episodes[{i}]"
-        if not isinstance(ep, dict):
-            raise RecordError(f"{where}: expected an object with 'episode' and 'captions'")
-        name = ep.get("episode")
-        if not isinstance(name, str) or not name:
-            raise RecordError(f"{where}: field 'episode' must be a non-empty string, got {name!r}")
-        where = f"{source}: episode {name!r}"
-        if name in seen:
-            raise RecordError(f"{where}: appears twice; episode names must be unique")
-        seen.add(name)
-        caps = ep.get("captions")
-        if not isinstance(caps, list):
-            raise RecordError(f"{where}: field 'captions' must be a list")
-        captions = _captions(caps, where)
-        out.append(EpisodeSpeech(name, tuple(captions)))
-    return out
-
-
-def _captions(caps: list[Any], where: str) -> list[Caption]:
-    """One episode's captions, their steps increasing."""
-    captions: list[Caption] = []
-    last = -1
-    for j, cap in enumerate(caps):
-        cw = f"{where}, captions[{j}]"
-        if not isinstance(cap, dict):
-            raise RecordError(f"{cw}: expected an object with 'step', 'text', 'category_fractions'")
-        step = cap.get("step")
-        if isinstance(step, bool) or not isinstance(step, int) or step < 0:
-            raise RecordError(f"{cw}: field 'step' must be a non-negative integer, got {step!r}")
-        if step <= last:
-            raise RecordError(f"{cw}: field 'step' is {step}, not after the previous caption's {last}")
-        last = step
-        text = cap.get("text")
-        if not isinstance(text, str):
-            raise RecordError(f"{cw}: field 'text' must be a string, got {type(text).__name__}")
-        if len(text) > MAX_CAPTION_CHARS:
-            raise RecordError(f"{cw}: field 'text' has {len(text):,} characters; a caption has at most "
-                              f"{MAX_CAPTION_CHARS:,}")
-        captions.append(Caption(step, text, _fractions(cap.get("category_fractions"), cw)))
-    return captions
-
-
-def _fractions(value: Any, where: str) -> dict[str, float]:
-    if isinstance(value, list):
-        if len(value) != len(MPCAT40):
-            raise RecordError(f"{where}: 'category_fractions' as a list must have {len(MPCAT40)} entries "
-                              f"(one per mpcat40 index), got {len(value)}")
-        value = {MPCAT40[i]: v for i, v in enumerate(value)}
-    if not isinstance(value, dict):
-        raise RecordError(f"{where}: field 'category_fractions' must map mpcat40 names to fractions")
-    out: dict[str, float] = {}
-    for key, frac in value.items():
-        if key not in CATEGORY_INDEX:
-            raise RecordError(f"{where}: 'category_fractions' has unknown category {key!r}; "
-                              "use mpcat40 names such as 'chair', 'tv_monitor'")
-        if isinstance(frac, bool) or not isinstance(frac, (int, float)) or not math.isfinite(frac) \
-                or not 0.0 <= frac <= 1.0:
-            raise RecordError(f"{where}: 'category_fractions'[{key!r}] is {frac!r}; expected a number in [0, 1]")
-        out[key] = float(frac)
+    for ep in records.episodes:
+        if ep.episode in seen:
+            raise RecordError(f"{source}: episode {ep.episode!r} appears twice; episode names must be unique")
+        seen.add(ep.episode)
+        out.append(EpisodeSpeech(ep.episode, tuple(Caption(c.step, c.text, c.category_fractions) for c in ep.captions)))
     return out
 
 
@@ -127,16 +125,12 @@ def load_speech_records(path: str | os.PathLike[str]) -> list[EpisodeSpeech]:
     if path.is_dir():
         raise RecordError(f"{path}: is a folder; pass a speech-records file (a run's speech/<policy>-<threshold>.json)")
     try:
-        data = json.loads(path.read_text())
+        text = path.read_bytes()
     except FileNotFoundError:
         raise RecordError(f"{path}: no such file") from None
     except OSError as exc:
         raise RecordError(f"{path}: cannot read it ({exc.strerror})") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise RecordError(f"{path}: not valid JSON ({exc})") from None
-    except RecursionError:
-        raise RecordError(f"{path}: JSON nested too deeply to be speech records") from None
-    return parse_speech_records(data, str(path))
+    return parse_speech_records(parse_json(text, str(path), RecordError), str(path))
 
 
 def dump_speech_records(episodes: list[EpisodeSpeech]) -> dict[str, Any]:
