@@ -6,8 +6,12 @@ from __future__ import annotations
 import copy
 import json
 import re
+import tempfile
+from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from ex2_gym.bench.episodes import EpisodeSetError, check_episode_set, finish_set, load_episode_set
 
@@ -335,3 +339,94 @@ def test_a_checkpoint_manifest_with_a_bad_field_names_it(tmp_path, edit, message
     with pytest.raises(CheckpointError) as err:
         PolicyAgent(tmp_path / "mine.pt")
     assert str(err.value).startswith(f"{tmp_path / 'mine.json'}: {message}")
+
+
+# Fuzzing the readers: any bytes, any JSON, and valid documents with one part replaced, deleted
+# or added give the reader's own error or a valid document, never another exception.
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers(-2**40, 2**40) | st.floats() | st.text(max_size=12),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=4),
+    max_leaves=12)
+
+
+def _mutated(data, doc):
+    """``doc`` (a JSON document) with one value somewhere in it replaced, deleted or added."""
+    doc = copy.deepcopy(doc)
+    parent, key = None, None
+    node = doc
+    while isinstance(node, (dict, list)) and node and data.draw(st.integers(0, 3), label="descend") > 0:
+        keys = list(node) if isinstance(node, dict) else list(range(len(node)))
+        parent, key = node, data.draw(st.sampled_from(keys), label="key")
+        node = parent[key]
+    what = data.draw(st.sampled_from(("replace", "delete", "add")), label="edit")
+    if parent is None:
+        return data.draw(JSON_VALUES) if what == "replace" else doc
+    if what == "delete":
+        del parent[key]
+    elif what == "add" and isinstance(parent, dict):
+        parent[data.draw(st.text(max_size=8), label="new key")] = data.draw(JSON_VALUES)
+    else:
+        parent[key] = data.draw(JSON_VALUES, label="value")
+    return doc
+
+
+@pytest.fixture(scope="module")
+def documents(one_record):
+    """One valid document of each format, and how to read each (with its own error class)."""
+    from ex2_gym.bench.records import EpisodeRecordError, read_record
+    from ex2_gym.bench.submission import SubmissionError, check_submission, pack
+    from ex2_gym.metrics.records import RecordError, parse_speech_records
+
+    record = json.loads(one_record.read_text())
+    set_doc = json.loads((one_record.parent.parent.parent / "set.json").read_text())
+    set_episodes = check_episode_set(set_doc, "set.json")
+    nav = pack([record], set_doc, set_episodes, "fuzz", "", "standard")
+    captioned = copy.deepcopy(nav) | {"captioner": {"spec": "baselines.captioners.oracle", "options": {},
+                                                    "resolution": [64, 64], "privileged": True}}
+    captioned["episodes"][0]["captions"] = [{"step": 20, "text": "a bed"}, {"step": 40, "text": "a chair"}]
+    speech = {"format": "ex2-speech-records", "version": 1, "episodes": [
+        {"episode": "val/00#00", "captions": [{"step": 20, "text": "a bed", "category_fractions": {"bed": 0.3}},
+                                              {"step": 40, "text": "a chair", "category_fractions": [0.01] * 42}]}]}
+
+    def read_record_doc(doc):
+        path = Path(tempfile.mkdtemp()) / "r.json"
+        path.write_text(json.dumps(doc))
+        return read_record(path)
+
+    return {
+        "set": (set_doc, lambda d: check_episode_set(d, "set.json"), EpisodeSetError),
+        "record": (record, read_record_doc, EpisodeRecordError),
+        "submission": (nav, lambda d: check_submission(d, "s.ex2sub", set_doc, set_episodes), SubmissionError),
+        "captioned submission": (captioned, lambda d: check_submission(d, "s.ex2sub", set_doc, set_episodes),
+                                 SubmissionError),
+        "speech records": (speech, lambda d: parse_speech_records(d, "speech.json"), RecordError),
+    }
+
+
+@pytest.mark.parametrize("kind", ["set", "record", "submission", "captioned submission", "speech records"])
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_fuzzed_documents_give_only_the_readers_own_errors(documents, kind, data):
+    doc, read, error = documents[kind]
+    read(doc)  # the document itself is valid
+    try:
+        read(_mutated(data, doc))
+    except error as exc:
+        assert "\n" not in str(exc) and len(str(exc)) < 1000  # one line
+
+
+@settings(max_examples=60, deadline=None)
+@given(raw=st.binary(max_size=64) | JSON_VALUES.map(lambda v: json.dumps(v).encode()))
+def test_any_bytes_give_only_the_readers_own_errors(raw):
+    from ex2_gym.bench.records import EpisodeRecordError, read_record
+    from ex2_gym.bench.submission import SubmissionError, read_submission
+    from ex2_gym.metrics.records import RecordError, load_speech_records
+
+    path = Path(tempfile.mkdtemp()) / "file.json"
+    path.write_bytes(raw)
+    for read, error in ((lambda p: load_episode_set(str(p)), EpisodeSetError), (read_record, EpisodeRecordError),
+                        (load_speech_records, RecordError), (read_submission, SubmissionError)):
+        try:
+            read(path)
+        except error:
+            pass
