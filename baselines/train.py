@@ -131,6 +131,11 @@ def parse_args(argv: list[str] | None = None) -> Args:
         parser.error(problem)
     if args.export_only and not args.export:
         parser.error("--export-only needs --export PATH (where to write the snapshot's policy)")
+    from ex2_gym.bench.arguments import output_file_problem
+
+    problem = output_file_problem(Path(args.export), "--export") if args.export else None
+    if problem:
+        parser.error(problem)
     if args.recipe not in RECIPES:
         parser.error(f"--recipe {args.recipe!r}: expected one of {', '.join(RECIPES)}")
     try:

@@ -167,6 +167,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.steps < 0 or not 16 <= args.size <= 2048:
         parser.error("--steps must be >= 0 and --size within 16..2048")
+    from ex2_gym.bench.arguments import output_file_problem
+
+    problem = output_file_problem(args.out, folder_ok=True)
+    if problem:
+        parser.exit(2, f"ex2-preview: error: {problem}\n")
     try:
         scene = load_scene(args.scene)
         path = write_preview(scene, args.out, args.size, args.steps, args.seed)

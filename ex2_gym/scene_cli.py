@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ex2_gym.bench.arguments import output_file_problem
 from ex2_gym.scenes.scene import Scene, SceneFileError
 
 
@@ -163,6 +164,9 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "preview":
             if args.steps < 0 or not 16 <= args.size <= 2048:
                 return fail("--steps must be >= 0 and --size within 16..2048")
+            problem = output_file_problem(args.out, folder_ok=True)
+            if problem:
+                return fail(problem)
             from ex2_gym.preview import write_preview
 
             scene, _ = _load(args.scene, args)
@@ -180,6 +184,9 @@ def _episodes(args: argparse.Namespace, fail: Any) -> int:
 
     if args.per_scene < 1 or args.steps < 1:
         return fail("--per-scene and --steps must be at least 1")
+    problem = output_file_problem(args.out)
+    if problem:
+        return fail(problem)
     if args.out.exists():
         return fail(f"{args.out} exists; an episode set is never overwritten (pass another -o)")
     from ex2_gym.bench.episodes import SET_NAME

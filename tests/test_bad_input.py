@@ -430,3 +430,59 @@ def test_any_bytes_give_only_the_readers_own_errors(raw):
             read(path)
         except error:
             pass
+
+
+def _clis():
+    from baselines.captioners.cli import main as captions
+    from baselines.train import main as train
+    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.metrics.cli import main as score_captions
+    from ex2_gym.preview import main as preview
+    from ex2_gym.scene_cli import main as scene
+
+    return {"ex2-bench --out": (bench, ["--agent", "baselines.random", "--split", "mini", "--episodes", "1",
+                                        "--out", "{out}"]),
+            "ex2-scene episodes -o": (scene, ["episodes", "test/00", "-o", "{out}"]),
+            "ex2-scene preview -o": (scene, ["preview", "test/00", "-o", "{out}/p.png"]),
+            "ex2-preview -o": (preview, ["test/00", "-o", "{out}/p.png"]),
+            "ex2-score-captions -o": (score_captions, ["{records}", "-o", "{out}"]),
+            "ex2-captions export -o": (captions, ["export", "--layers", "1", "-o", "{out}"]),
+            "ex2-train --export": (train, ["--agent", "ex2", "--export", "{out}", "--out", "{run}"])}
+
+
+@pytest.mark.parametrize("where", ["a folder", "under a file", "a name of 300 characters"])
+@pytest.mark.parametrize("command", ["ex2-bench --out", "ex2-scene episodes -o", "ex2-scene preview -o",
+                                     "ex2-preview -o", "ex2-score-captions -o", "ex2-captions export -o",
+                                     "ex2-train --export"])
+def test_an_output_that_cannot_be_written_is_one_line_before_any_work(tmp_path, command, where):
+    from cli_run import run_cli
+
+    main, argv = _clis()[command]
+    if where == "a folder" and command in ("ex2-bench --out", "ex2-scene preview -o", "ex2-preview -o"):
+        pytest.skip("this output is a folder, or may be one")
+    (tmp_path / "a-file").write_text("mine")
+    (tmp_path / "a-folder").mkdir()
+    records = tmp_path / "speech.json"
+    records.write_text(json.dumps({"format": "ex2-speech-records", "version": 1, "episodes": []}))
+    out = {"a folder": tmp_path / "a-folder", "under a file": tmp_path / "a-file" / "x",
+           "a name of 300 characters": tmp_path / ("n" * 300)}[where]
+    res = run_cli(main, *(a.format(out=out, records=records, run=tmp_path / "run") for a in argv))
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert len(res.stderr.strip().splitlines()[-1]) < 400 and ("is a folder" in res.stderr or
+                                                               "is a file, not a folder" in res.stderr or
+                                                               "characters" in res.stderr or
+                                                               "too long" in res.stderr.lower())
+    assert (tmp_path / "a-file").read_text() == "mine" and not list(tmp_path.glob("**/*.tmp*"))
+    assert not (tmp_path / "run").exists()  # nothing was trained or run
+
+
+def test_run_files_in_the_way_are_named_before_any_episode(tmp_path, capsys):
+    from ex2_gym.bench.cli import main as bench
+
+    (tmp_path / "run" / "records").mkdir(parents=True)
+    (tmp_path / "run" / "results.json").mkdir()
+    with pytest.raises(SystemExit) as stop:
+        bench(["--agent", "baselines.random", "--split", "mini", "--episodes", "1", "--out", str(tmp_path / "run")])
+    assert stop.value.code == 2
+    assert "results.json/ is a folder, where the run writes a file; move it out of the way" in capsys.readouterr().err
+    assert not any((tmp_path / "run" / "records").iterdir())

@@ -21,6 +21,15 @@ import sys
 from pathlib import Path
 
 
+def _check_output(parser: argparse.ArgumentParser, path: Path) -> None:
+    """Exit with the problem (status 2) when ``-o path`` cannot be written, before any work."""
+    from ex2_gym.bench.arguments import output_file_problem
+
+    problem = output_file_problem(path)
+    if problem:
+        parser.exit(2, f"ex2-captions: error: {problem}\n")
+
+
 def _pack(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """``ex2-captions pack``: a training checkpoint packed to carry to another machine."""
     from baselines.captioners.training import TrainingError, pack_checkpoint
@@ -28,6 +37,7 @@ def _pack(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     if args.out.resolve() == args.checkpoint.resolve():
         parser.error(f"-o {str(args.out)!r} is the checkpoint being packed: packing drops Adam's moments and "
                      "halves the weights' precision, so write the packed copy elsewhere")
+    _check_output(parser, args.out)
     try:
         out = pack_checkpoint(args.checkpoint, args.out)
     except TrainingError as exc:
@@ -78,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
 
     hold_freed_memory()
     if args.command in ("backbone", "regions", "train", "export"):
+        if args.command == "export":
+            _check_output(parser, args.out)
         return _train(parser, args)
     if args.command == "pack":
         return _pack(parser, args)
@@ -90,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--splits {args.splits!r} / --houses {args.houses}: splits are train, val, test; houses >= 1")
         if not args.out.name.endswith(".json.gz"):
             parser.error(f"-o {str(args.out)!r}: the dataset is a .json.gz file")
+        _check_output(parser, args.out)
         doc = build(splits, args.houses)
         write(doc, args.out)
         counts = ", ".join(f"{k} {len(v)}" for k, v in doc["splits"].items())

@@ -8,7 +8,7 @@ import json
 import os
 import re
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Final
 
 if TYPE_CHECKING:
     from ex2_gym.bench.episodes import Episode
@@ -51,21 +51,58 @@ def round_robin(episodes: list[Episode]) -> list[Episode]:
     return [ep for _, _, ep in sorted(keyed, key=lambda t: (t[0], t[1]))]
 
 
+#: What a run folder holds: the files ``ex2-bench`` and ``ex2-bench score`` write, and the
+#: folders they write into.
+RUN_FILES: Final[tuple[str, ...]] = ("run.json", "results.json", "table.md", "trajectories.png", "captions.png",
+                                      "report.html")
+RUN_FOLDERS: Final[tuple[str, ...]] = ("records", "speech")
+
+
 def output_folder_problem(out: Path) -> str | None:
-    """Create the run folder ``out``; what is wrong with it (``None`` if it is usable)."""
-    if out.exists() and not out.is_dir():
-        return f"--out {str(out)!r} is a file; pass a folder (it is created if missing)"
-    if out.is_dir() and not (out / "run.json").exists() and not (out / "records").is_dir() and any(out.iterdir()):
-        return (f"--out {str(out)!r} holds files but no run.json or records/, so it is not a run folder; pass a "
-                "new or empty folder (nothing in it was changed)")
+    """Create the run folder ``out``; what is wrong with it (``None`` if it is usable): checked
+    before any work, so that no output fails after others were written."""
+    problem = output_file_problem(out, "--out", folder_ok=True)
+    if problem:
+        return problem
     try:
+        if out.exists() and not out.is_dir():
+            return f"--out {str(out)!r} is a file; pass a folder (it is created if missing)"
+        if out.is_dir() and not (out / "run.json").exists() and not (out / "records").is_dir() and any(out.iterdir()):
+            return (f"--out {str(out)!r} holds files but no run.json or records/, so it is not a run folder; pass a "
+                    "new or empty folder (nothing in it was changed)")
+        in_the_way = [f"{name}/ is a folder" for name in RUN_FILES if (out / name).is_dir()] + \
+            [f"{name} is a file" for name in RUN_FOLDERS if (out / name).exists() and not (out / name).is_dir()]
+        if in_the_way:
+            return (f"--out {str(out)!r}: {', '.join(in_the_way)}, where the run writes "
+                    f"{'a file' if in_the_way[0].endswith('folder') else 'a folder'}; move it out of the way")
         out.mkdir(parents=True, exist_ok=True)
         probe = out / f".ex2-write-test{os.getpid()}"
         probe.write_text("")
         probe.unlink()
     except OSError as exc:
-        return f"--out {str(out)!r}: cannot write there ({exc.strerror}); pass a folder you can write to"
+        return f"--out {str(out)[:80]!r}: cannot write there ({exc.strerror}); pass a folder you can write to"
     return None
 
 
-__all__ = ["SAFE_NAME", "UsageError", "output_folder_problem", "parse_options", "round_robin"]
+def output_file_problem(path: Path, flag: str = "-o", folder_ok: bool = False) -> str | None:
+    """What stops a command from writing the file ``path`` (``None`` if nothing does), checked
+    before any work: a folder where the file goes (unless ``folder_ok``: the command then writes
+    into it), a file where one of its folders goes, or a name the file system refuses. ``flag``
+    names the argument in the message."""
+    shown = f"{flag} {str(path)[:120]!r}"
+    try:
+        if path.is_dir() and not folder_ok:
+            return f"{shown} is a folder; name the file to write (e.g. {flag} {path / ('out' + path.suffix)})"
+        parent = next((q for q in path.parents if q.exists()), None)
+        if parent is not None and not parent.is_dir():
+            return f"{shown}: {parent} is a file, not a folder; pass a path in a folder"
+        too_long = next((part for part in path.parts if len(part.encode("utf-8", "surrogateescape")) > 255), None)
+        if too_long is not None:
+            return (f"{shown}: the name {too_long[:40]!r}... is {len(too_long)} characters, over the 255 a file "
+                    "name may have")
+    except OSError as exc:
+        return f"{shown}: cannot write there ({exc.strerror})"
+    return None
+
+
+__all__ = ["SAFE_NAME", "UsageError", "output_file_problem", "output_folder_problem", "parse_options", "round_robin"]

@@ -117,8 +117,11 @@ def write_submission(doc: dict[str, Any], path: Path) -> None:
     tmp = path.with_name(path.name + f".tmp{os.getpid()}")
     data = json.dumps(doc, separators=(",", ":")).encode("utf-8")
     # no name and no time in the gzip header: the same submission gives the same bytes
-    tmp.write_bytes(gzip.compress(data, compresslevel=9, mtime=0))
-    os.replace(tmp, path)
+    try:
+        tmp.write_bytes(gzip.compress(data, compresslevel=9, mtime=0))
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)  # only left when the write or the rename failed
 
 
 def read_submission(path: Path) -> tuple[dict[str, Any], str]:
