@@ -296,6 +296,24 @@ class TrainRun(Document):
     wall_s: NonNegative = 0.0
 
 
+def _read_checkpoint(ckpt: Path, with_curiosity: bool) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``ppo.pt`` and (for a curiosity run) ``curiosity.pt`` of a run's ``checkpoint/``, each
+    with the entries resuming reads; a damaged file is a one-line error naming it."""
+    from ex2_gym.schema import load_weights
+
+    fix = f"; the run cannot resume from it: move {ckpt} away to train from step 0, or train into a new --out"
+    needs = {"ppo.pt": {"policy", "optimizer", "num_timesteps", "n_updates"},
+             "curiosity.pt": {"curiosity", "optimizer", "normaliser"}}
+    states = []
+    for name in ("ppo.pt", "curiosity.pt") if with_curiosity else ("ppo.pt",):
+        state = load_weights(ckpt / name, SystemExit, fix, where=f"ex2-train: error: {ckpt / name}")
+        if not isinstance(state, dict) or not needs[name] <= state.keys():
+            raise SystemExit(f"ex2-train: error: {ckpt / name}: not an ex2-train checkpoint (it needs "
+                             f"{', '.join(sorted(needs[name]))}){fix}")
+        states.append(state)
+    return states[0], (states[1] if with_curiosity else {})
+
+
 def _read_json(path: Path) -> dict[str, Any]:
     """``run.json`` checked as :class:`TrainRun` (``{}`` for a new run)."""
     if not path.exists():
@@ -421,7 +439,7 @@ def train(args: Args) -> Path:
                          "command without --export-only)")
     run.mkdir(parents=True, exist_ok=True)
     previous = _read_json(run / "run.json")
-    free = {"steps": 0, "export": "", "device": "", "export_only": False}  # what a resumed run may change
+    free = {"steps": 0, "export": "", "device": "", "export_only": False, "out": ""}  # what a resume may change
     if previous and previous.get("args", {}) | free != asdict(args) | free:
         raise SystemExit(f"ex2-train: error: {run} holds a run with other arguments "
                          f"({previous.get('args')}); use another --out")
@@ -457,9 +475,8 @@ def train(args: Args) -> Path:
                 ent_coef=args.ent_coef, seed=args.seed, device=device, verbose=0, tensorboard_log=tb,
                 policy_kwargs=policy_kwargs(recipe["policy_inputs"]))
     if (ckpt / "ppo.pt").exists():
-        ppo = torch.load(ckpt / "ppo.pt", map_location="cpu", weights_only=True)
+        ppo, state = _read_checkpoint(ckpt, curiosity is not None)
         if curiosity is not None:
-            state = torch.load(ckpt / "curiosity.pt", map_location="cpu", weights_only=True)
             curiosity.load_state_dict(state["curiosity"])
             curiosity.optimizer.load_state_dict(state["optimizer"])
             venv.normaliser.load_state_dict(state["normaliser"])

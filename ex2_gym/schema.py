@@ -21,7 +21,7 @@ from typing import Annotated, Any, Final, TypeVar
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
 
 __all__ = ["Count", "Document", "Finite", "Fraction", "NonEmptyStr", "NonNegative", "Positive", "Text", "json_type",
-           "parse_json", "validate"]
+           "load_weights", "parse_json", "validate"]
 
 #: The deepest JSON nesting a reader accepts (every format nests at most 5 levels).
 MAX_DEPTH: Final[int] = 64
@@ -163,3 +163,23 @@ def _depth_over(doc: Any, limit: int) -> bool:
         if not level:
             return False
     return True
+
+
+def load_weights(path: Any, error: type[E], fix: str = "", where: str | None = None) -> Any:
+    """A torch file read with ``torch.load(weights_only=True)`` (tensors and plain values only:
+    nothing in the file can run code); a truncated, random or pickle-payload file is ``error``
+    naming ``where`` (default: ``path``) and the first line of torch's reason, whatever torch
+    raised."""
+    import torch
+
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises UnpicklingError, RuntimeError, EOFError, IndexError, ...
+        import pickle
+
+        if isinstance(exc, pickle.UnpicklingError):
+            reason = "not a torch file, or it holds Python objects, which a weights-only load refuses; nothing ran"
+        else:
+            reason = (str(exc).strip().splitlines() or [""])[0].split(". ")[0][:160]
+        raise error(f"{where or path}: cannot be read as a weights-only torch file ({type(exc).__name__}: {reason}){fix}") \
+            from None

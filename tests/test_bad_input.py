@@ -486,3 +486,58 @@ def test_run_files_in_the_way_are_named_before_any_episode(tmp_path, capsys):
     assert stop.value.code == 2
     assert "results.json/ is a folder, where the run writes a file; move it out of the way" in capsys.readouterr().err
     assert not any((tmp_path / "run" / "records").iterdir())
+
+
+class _Payload:
+    """Unpickling this creates the file ``marker``: it must never happen."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return open, (self.marker, "w")
+
+
+def _bad_weights(kind, path, marker):
+    import pickle
+
+    import torch
+
+    if kind == "truncated":
+        torch.save({"model": {"w": torch.zeros(64, 64)}}, path)
+        path.write_bytes(path.read_bytes()[:300])
+    elif kind == "random bytes":
+        path.write_bytes(bytes(range(256)) * 8)
+    elif kind == "pickle payload":
+        path.write_bytes(pickle.dumps(_Payload(marker)))
+    else:  # a torch file of the wrong shape
+        torch.save({"something": 1}, path)
+
+
+@pytest.mark.parametrize("kind", ["truncated", "random bytes", "pickle payload", "another torch file"])
+def test_a_damaged_captioner_checkpoint_is_one_line_and_never_runs_code(tmp_path, capsys, kind):
+    from baselines.captioners.cli import main as captions
+
+    _bad_weights(kind, tmp_path / "checkpoint.pt", tmp_path / "ran")
+    with pytest.raises(SystemExit) as stop:
+        captions(["pack", str(tmp_path / "checkpoint.pt"), "-o", str(tmp_path / "packed.pt")])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert f"{tmp_path / 'checkpoint.pt'}: " in err and "pass the checkpoint.pt of a captioner run" in err
+    assert not (tmp_path / "ran").exists() and not (tmp_path / "packed.pt").exists()
+
+
+def test_ex2_train_resuming_from_a_damaged_checkpoint_names_it_and_runs_no_code(tmp_path):
+    from dataclasses import asdict
+
+    from baselines.train import parse_args, train
+
+    argv = ["--agent", "coverage", "--steps", "512", "--n-envs", "1", "--out", str(tmp_path / "run")]
+    (tmp_path / "run" / "checkpoint").mkdir(parents=True)
+    (tmp_path / "run" / "run.json").write_text(json.dumps({"args": asdict(parse_args(argv))}))
+    _bad_weights("pickle payload", tmp_path / "run" / "checkpoint" / "ppo.pt", tmp_path / "ran")
+    with pytest.raises(SystemExit) as stop:
+        train(parse_args(argv))
+    assert str(stop.value).startswith(f"ex2-train: error: {tmp_path / 'run' / 'checkpoint' / 'ppo.pt'}: cannot be "
+                                      "read as a weights-only torch file (UnpicklingError: ")
+    assert "move" in str(stop.value) and not (tmp_path / "ran").exists()

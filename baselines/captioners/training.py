@@ -141,11 +141,10 @@ def pack_checkpoint(src: Path, out: Path) -> Path:
     :func:`train_captioner` loads the weights back into float32, re-estimates the moments with
     :func:`reestimate_moments` before its next step, and writes the carry into ``run.json``
     (``carried``: where, and on how many batches) and so into the export's manifest."""
-    try:
-        state = torch.load(src, map_location="cpu", weights_only=True)
-    except (OSError, RuntimeError, EOFError) as exc:
-        raise TrainingError(f"{src}: cannot be read as a weights-only checkpoint ({exc}); "
-                            "pass the checkpoint.pt of a captioner run (runs/captions/captioner-L<N>/)") from None
+    from ex2_gym.schema import load_weights
+
+    state = load_weights(src, TrainingError, "; pass the checkpoint.pt of a captioner run "
+                                             "(runs/captions/captioner-L<N>/)")
     keys = {"model", "optimizer", "epoch", "pos", "step"}
     if not isinstance(state, dict) or not keys <= state.keys():
         raise TrainingError(f"{src}: not a captioner training checkpoint (it needs {', '.join(sorted(keys))}); "
@@ -180,8 +179,20 @@ def reestimate_moments(opt: torch.optim.Optimizer, losses: list[Callable[[], tor
 
 
 def _resume(folder: Path) -> dict[str, Any] | None:
+    """The run's ``checkpoint.pt`` (``None`` before its first), refused with the fix when it is
+    not a captioner training checkpoint."""
+    from ex2_gym.schema import load_weights
+
     path = folder / "checkpoint.pt"
-    return torch.load(path, map_location="cpu", weights_only=True) if path.exists() else None
+    if not path.exists():
+        return None
+    fix = ("; move it away to train this phase from its start, or put back the checkpoint of this run "
+           "(baselines/checkpoints/in_training.sh restore)")
+    state = load_weights(path, TrainingError, fix)
+    keys = {"model", "optimizer", "epoch", "pos", "step"}
+    if not isinstance(state, dict) or not keys <= state.keys():
+        raise TrainingError(f"{path}: not a captioner training checkpoint (it needs {', '.join(sorted(keys))}){fix}")
+    return state
 
 
 def _device(a: CaptionArgs) -> str:
