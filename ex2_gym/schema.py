@@ -181,5 +181,5 @@ def load_weights(path: Any, error: type[E], fix: str = "", where: str | None = N
             reason = "not a torch file, or it holds Python objects, which a weights-only load refuses; nothing ran"
         else:
             reason = (str(exc).strip().splitlines() or [""])[0].split(". ")[0][:160]
-        raise error(f"{where or path}: cannot be read as a weights-only torch file ({type(exc).__name__}: {reason}){fix}") \
-            from None
+        what = f"{where or path}: cannot be read as a weights-only torch file"
+        raise error(f"{what} ({type(exc).__name__}: {reason}){fix}") from None
