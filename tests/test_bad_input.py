@@ -541,3 +541,30 @@ def test_ex2_train_resuming_from_a_damaged_checkpoint_names_it_and_runs_no_code(
     assert str(stop.value).startswith(f"ex2-train: error: {tmp_path / 'run' / 'checkpoint' / 'ppo.pt'}: cannot be "
                                       "read as a weights-only torch file (UnpicklingError: ")
     assert "move" in str(stop.value) and not (tmp_path / "ran").exists()
+
+
+def test_records_deleted_mid_run_are_named_and_a_rerun_records_them_again(tmp_path, monkeypatch, capsys):
+    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.bench.episodes import draw_episode_set
+
+    (tmp_path / "set.json").write_text(json.dumps(draw_episode_set("two", "val", per_house=2, houses=1, seed=3,
+                                                                   steps=30)))
+    (tmp_path / "deleting_agent.py").write_text(
+        "import os, shutil\n\nclass A:\n    episodes = 0\n    def reset(self, seed):\n        A.episodes += 1\n"
+        "        self.t = 0\n    def act(self, observation, info):\n        self.t += 1\n"
+        "        if A.episodes == 2 and self.t == 5 and os.environ.get('DELETE_RECORDS'):\n"
+        "            shutil.rmtree(os.environ['DELETE_RECORDS'])\n        return 0\n\n"
+        "def make_agent():\n    return A()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("DELETE_RECORDS", str(tmp_path / "run" / "records"))
+    argv = ["--agent", "deleting_agent", "--split", str(tmp_path / "set.json"), "--batch", "1",
+            "--out", str(tmp_path / "run")]
+    with pytest.raises(SystemExit) as stop:
+        bench(argv)
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "Traceback" not in err
+    assert "1 of the run's 2 records are gone" in err and "rerun the same ex2-bench command" in err
+    monkeypatch.delenv("DELETE_RECORDS")
+    assert bench(argv) == 0
+    assert "resuming: 1 of 2 episodes already recorded" in capsys.readouterr().err
+    assert len(list((tmp_path / "run" / "records").glob("*.json"))) == 2

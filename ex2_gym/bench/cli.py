@@ -185,7 +185,7 @@ def _run(args: argparse.Namespace) -> int:
     from ex2_gym.agents import AgentLoadError, is_privileged, load_agent
     from ex2_gym.bench.episodes import EpisodeSetError, load_episode_set
     from ex2_gym.bench.episodes import scene_root as scene_root_of
-    from ex2_gym.bench.records import read_record, record_path
+    from ex2_gym.bench.records import EpisodeRecordError, read_run_records
 
     _check_counts(args)
     try:
@@ -241,7 +241,10 @@ def _run(args: argparse.Namespace) -> int:
                     bar.set_postfix(surprisal=f"{summary['surprisal']:.2f}", area=f"{summary['area']:.0f}")
         except EpisodeFailedError as exc:
             raise UsageError(str(exc)) from None
-    records = [read_record(record_path(out, ep.id)) for ep in episodes]
+    try:
+        records = read_run_records(out, [ep.id for ep in episodes], "ex2-bench")
+    except EpisodeRecordError as exc:
+        raise UsageError(str(exc)) from None
     results, report = _write_outputs(out, name, records, track, len(all_episodes), spec, bool(args.captioner))
     if args.leaderboard:
         from ex2_gym.bench.report import PublishRefusedError, publish

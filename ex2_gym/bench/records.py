@@ -188,6 +188,21 @@ def read_record(path: Path) -> dict[str, Any]:
     return doc
 
 
+def read_run_records(out: Path, episode_ids: list[str], command: str) -> list[dict[str, Any]]:
+    """The records of ``episode_ids`` in the run folder ``out`` after a run, in order; a record
+    that went missing while the run went on (``records/`` deleted or moved) is an
+    :class:`EpisodeRecordError` that says how many, and that rerunning ``command`` records
+    those episodes again."""
+    paths = [record_path(out, e) for e in episode_ids]
+    gone = [p for p in paths if not p.is_file()]
+    if gone:
+        raise EpisodeRecordError(f"{out}: {len(gone)} of the run's {len(paths)} records are gone ({gone[0].name}"
+                                 f"{', ...' if len(gone) > 1 else ''}): deleted or moved while the run went on; "
+                                 f"rerun the same {command} command to record those episodes again (the others "
+                                 "are kept)")
+    return [read_record(p) for p in paths]
+
+
 def write_record(path: Path, doc: dict[str, Any]) -> None:
     import os
 

@@ -289,7 +289,7 @@ def _score(args: argparse.Namespace) -> int:
     """Replay the submission, compare its claims, score it and write the replay's outputs."""
     from ex2_gym.bench.arguments import output_folder_problem
     from ex2_gym.bench.html import write_run_report
-    from ex2_gym.bench.records import read_record, record_path
+    from ex2_gym.bench.records import EpisodeRecordError, read_run_records
     from ex2_gym.bench.report import PublishRefusedError, publish, run_markdown, score_records, trajectory_figure
     from ex2_gym.bench.run import EpisodeFailedError, Replay, RunSpec, run_episodes
     from ex2_gym.bench.submission import content_sha256, describe_disagreement, first_disagreement
@@ -335,7 +335,10 @@ def _score(args: argparse.Namespace) -> int:
                     bar.update(1)
         except EpisodeFailedError as exc:
             raise UsageError(str(exc)) from None
-    records = [read_record(record_path(out, ep.id)) for ep in episodes]
+    try:
+        records = read_run_records(out, [ep.id for ep in episodes], "ex2-bench score")
+    except EpisodeRecordError as exc:
+        raise UsageError(str(exc)) from None
     disagreements = [{"episode": ep.id, **d} for ep, rec in zip(episodes, records)
                      if (d := first_disagreement(submitted[ep.id].get("claimed"), rec)) is not None]
     if disagreements and not args.rescore:
