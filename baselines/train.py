@@ -131,7 +131,7 @@ def parse_args(argv: list[str] | None = None) -> Args:
         parser.error(problem)
     if args.export_only and not args.export:
         parser.error("--export-only needs --export PATH (where to write the snapshot's policy)")
-    from ex2_gym.bench.arguments import output_file_problem
+    from ex2_gym.paths import output_file_problem
 
     problem = output_file_problem(Path(args.export), "--export") if args.export else None
     if problem:

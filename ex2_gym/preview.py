@@ -167,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.steps < 0 or not 16 <= args.size <= 2048:
         parser.error("--steps must be >= 0 and --size within 16..2048")
-    from ex2_gym.bench.arguments import output_file_problem
+    from ex2_gym.paths import output_file_problem
 
     problem = output_file_problem(args.out, folder_ok=True)
     if problem:

@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ex2_gym.bench.arguments import output_file_problem
+from ex2_gym.paths import output_file_problem
 from ex2_gym.scenes.scene import Scene, SceneFileError
 
 

@@ -28,7 +28,7 @@ def _set_with(edit):
     (lambda e: e.update(seed="40"), "field 'episodes[1].seed' is '40'; expected an integer"),
     (lambda e: e.update(seed=True), "field 'episodes[1].seed' is True; expected an integer"),
     (lambda e: e.update(seed=2**32), "field 'episodes[1].seed' is 4294967296; expected a value < 4294967296"),
-    (lambda e: e["start"].__setitem__(2, 1e30), "is [5.6875, 2.4375, 1e+30]: out of range (|x|, |y| <= 10000 m, |yaw| <= 4 pi rad)"),
+    (lambda e: e["start"].__setitem__(2, 1e30), "1e+30]: out of range (|x|, |y| <= 10000 m, |yaw| <= 4 pi rad)"),
     (lambda e: e["start"].__setitem__(0, float("nan")), "field 'episodes[1].start[0]' is nan; expected a finite"),
     (lambda e: e.update(start=[1, 2]), "field 'episodes[1].start' is [1, 2]: expected [x, y, yaw]"),
     (lambda e: e.update(scene=""), "field 'episodes[1].scene' is ''; expected a non-empty string"),

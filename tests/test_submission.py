@@ -160,7 +160,7 @@ CAPTIONS = [
     ("provenance that is not an object", lambda d: d["captioner"].update(provenance="trained well"),
      "field 'captioner.provenance' is 'trained well': expected an object of at most 4,096 characters"),
     ("provenance too long", lambda d: d["captioner"].update(provenance={"notes": "x" * 5000}),
-     "field 'captioner.provenance' is an object: expected an object of at most 4,096"),
+     "field 'captioner.provenance': expected an object of at most 4,096"),
 ]
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 
 def _check_output(parser: argparse.ArgumentParser, path: Path) -> None:
     """Exit with the problem (status 2) when ``-o path`` cannot be written, before any work."""
-    from ex2_gym.bench.arguments import output_file_problem
+    from ex2_gym.paths import output_file_problem
 
     problem = output_file_problem(path)
     if problem:

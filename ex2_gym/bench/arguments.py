@@ -61,6 +61,8 @@ RUN_FOLDERS: Final[tuple[str, ...]] = ("records", "speech")
 def output_folder_problem(out: Path) -> str | None:
     """Create the run folder ``out``; what is wrong with it (``None`` if it is usable): checked
     before any work, so that no output fails after others were written."""
+    from ex2_gym.paths import output_file_problem
+
     problem = output_file_problem(out, "--out", folder_ok=True)
     if problem:
         return problem
@@ -84,25 +86,4 @@ def output_folder_problem(out: Path) -> str | None:
     return None
 
 
-def output_file_problem(path: Path, flag: str = "-o", folder_ok: bool = False) -> str | None:
-    """What stops a command from writing the file ``path`` (``None`` if nothing does), checked
-    before any work: a folder where the file goes (unless ``folder_ok``: the command then writes
-    into it), a file where one of its folders goes, or a name the file system refuses. ``flag``
-    names the argument in the message."""
-    shown = f"{flag} {str(path)[:120]!r}"
-    try:
-        if path.is_dir() and not folder_ok:
-            return f"{shown} is a folder; name the file to write (e.g. {flag} {path / ('out' + path.suffix)})"
-        parent = next((q for q in path.parents if q.exists()), None)
-        if parent is not None and not parent.is_dir():
-            return f"{shown}: {parent} is a file, not a folder; pass a path in a folder"
-        too_long = next((part for part in path.parts if len(part.encode("utf-8", "surrogateescape")) > 255), None)
-        if too_long is not None:
-            return (f"{shown}: the name {too_long[:40]!r}... is {len(too_long)} characters, over the 255 a file "
-                    "name may have")
-    except OSError as exc:
-        return f"{shown}: cannot write there ({exc.strerror})"
-    return None
-
-
-__all__ = ["SAFE_NAME", "UsageError", "output_file_problem", "output_folder_problem", "parse_options", "round_robin"]
+__all__ = ["SAFE_NAME", "UsageError", "output_folder_problem", "parse_options", "round_robin"]

@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--profit-threshold {args.profit_threshold}: expected a cosine in [-1, 1]")
     if args.out is not None and args.out.resolve() == args.records.resolve():
         parser.error(f"-o {str(args.out)!r} is the speech records being scored; write the scores to another file")
-    from ex2_gym.bench.arguments import output_file_problem
+    from ex2_gym.paths import output_file_problem
 
     problem = output_file_problem(args.out) if args.out is not None else None
     if problem:
