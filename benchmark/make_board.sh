@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Rebuild the leaderboard from replays: every Table I row on the shipped set test-216 (12 start
-# poses in each of the 18 test houses), each run packed into a submission and replayed by the
-# scoring script, which publishes it (rows marked `replayed`); then Table II: the shipped eX²
-# agent with each reference captioner and each shipped Transformer captioner
+# poses in each of the 18 test houses), each run packed into a submission, replayed by the
+# scoring script and published from the replay (benchmark/publish.py; rows marked `replayed`);
+# then Table II: the shipped eX² agent with each reference captioner and each shipped Transformer captioner
 # (baselines/checkpoints/captioner-L<N>.pt, row ex2+transformer-L<N>; an ablation
 # captioner-L<N>-<what differs>.pt, row ex2+transformer-L<N>-<what differs>). Every step resumes when
 # the script is run again.
@@ -20,7 +20,8 @@ row() {  # row NAME ex2-bench-arguments...
   if [ -n "$ROWS" ] && [[ " $ROWS " != *" $name "* ]]; then return 0; fi
   ex2-bench "$@" --split "$SET" --workers "$WORKERS" ${BATCH:+--batch "$BATCH"} --name "$name" --out "bench-runs/$name-$SET"
   ex2-bench submit "bench-runs/$name-$SET" -o "bench-runs/$name-$SET.ex2sub"
-  ex2-bench score "bench-runs/$name-$SET.ex2sub" --workers "$WORKERS" --leaderboard
+  ex2-bench score "bench-runs/$name-$SET.ex2sub" --workers "$WORKERS" --out "bench-runs/score-$name-$SET"
+  python benchmark/publish.py "bench-runs/$name-$SET.ex2sub" "bench-runs/score-$name-$SET"
 }
 row random --agent baselines.random
 for control in spin alternate edge_jitter bump circle; do

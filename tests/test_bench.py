@@ -439,13 +439,13 @@ def test_no_worker_outlives_a_killed_bench(tmp_path):
     assert not alive, f"workers {alive} outlived their parent"
 
 
-def test_leaderboard_takes_only_complete_runs_of_shipped_sets(tmp_path, monkeypatch):
+def test_leaderboard_takes_only_complete_runs_of_shipped_sets(tmp_path):
     from ex2_gym.bench import report
     from ex2_gym.bench.episodes import load_episode_set
 
-    results_dir, board = tmp_path / "results", tmp_path / "leaderboard.md"
-    results_dir.mkdir()
-    monkeypatch.setattr(report, "leaderboard_paths", lambda: (results_dir, board))
+    results_dir, board = tmp_path / "benchmark" / "results", tmp_path / "leaderboard.md"
+    results_dir.mkdir(parents=True)
+    board.write_text("the board\n")
     doc, episodes = load_episode_set("mini")
     target = results_dir / "random-mini.json"
     target.write_text(json.dumps({"episodes": 5}))
@@ -454,7 +454,7 @@ def test_leaderboard_takes_only_complete_runs_of_shipped_sets(tmp_path, monkeypa
 
     def refusal(results, set_doc=doc, size=len(episodes)):
         with pytest.raises(report.PublishRefusedError) as exc:
-            report.publish(src, {"name": "random", **results}, set_doc, size)
+            report.publish(tmp_path, src, {"name": "random", **results}, set_doc, size)
         return str(exc.value)
 
     assert "covers 1 of the 4 episodes" in refusal({"steps": doc["steps"], "episodes": 1})
@@ -463,7 +463,9 @@ def test_leaderboard_takes_only_complete_runs_of_shipped_sets(tmp_path, monkeypa
                                                        doc | {"checksum": "0" * 64})
     assert "steps per episode" in refusal({"steps": 5, "episodes": 4})
     assert json.loads(target.read_text()) == {"episodes": 5}  # every refusal kept the published file
-    assert not board.exists()
+    assert board.read_text() == "the board\n"
+    with pytest.raises(report.PublishRefusedError, match="not an ex2-gym checkout"):
+        report.publish(tmp_path / "x", src, {"name": "random"}, doc, 4)
 
 
 def test_bad_cli_inputs_are_one_line_errors(tmp_path, monkeypatch, capsys):

@@ -268,3 +268,40 @@ def test_every_board_row_with_evidence_has_its_submission_and_replays_to_its_sco
     replayed = json.loads((tmp_path / "replay" / "results.json").read_text())
     row = json.loads((root / "benchmark" / "results" / "random-test-216.json").read_text())
     assert len(replayed["per_episode"]) == 2 and row_disagreement(row, doc, replayed) is None
+
+
+def test_publishing_is_a_checkout_script_that_takes_only_the_replay_of_that_file(tmp_path, capsys):
+    """``benchmark/publish.py SUB REPLAY`` publishes into its checkout; the installed commands
+    have no ``--leaderboard`` (it said where publishing went)."""
+    import hashlib
+    import importlib.util
+    import shutil
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("publish", root / "benchmark" / "publish.py")
+    publish = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(publish)
+    checkout = tmp_path / "checkout"
+    (checkout / "benchmark" / "results").mkdir(parents=True)
+    (checkout / "leaderboard.md").write_text("old board\n")
+    sub = tmp_path / "random-test-216.ex2sub"
+    shutil.copy(root / "benchmark" / "submissions" / "random-test-216.ex2sub", sub)
+    replay = tmp_path / "replay"
+    replay.mkdir()
+    args = [str(sub), str(replay), "--checkout", str(checkout)]
+    assert publish.main(args) == 2 and "no results.json; replay the submission first" in capsys.readouterr().err
+    results = json.loads((root / "benchmark" / "results" / "random-test-216.json").read_text())
+    (replay / "results.json").write_text(json.dumps(results))  # the replay of another file
+    assert publish.main(args) == 2 and "is not the replay of" in capsys.readouterr().err
+    assert (checkout / "leaderboard.md").read_text() == "old board\n"
+    results["verification"]["submission_sha256"] = hashlib.sha256(sub.read_bytes()).hexdigest()
+    (replay / "results.json").write_text(json.dumps(results))
+    assert publish.main(args) == 0
+    assert "| random |" in (checkout / "leaderboard.md").read_text()
+    assert (checkout / "benchmark" / "submissions" / "random-test-216.ex2sub").is_file()
+    assert json.loads((checkout / "benchmark" / "results" / "random-test-216.json").read_text()) == results
+    assert "random" in (checkout / "docs" / "board" / "index.html").read_text()
+    with pytest.raises(SystemExit):
+        bench(["score", str(sub), "--leaderboard"])
+    assert "python benchmark/publish.py SUB REPLAY" in capsys.readouterr().err

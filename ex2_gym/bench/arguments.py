@@ -51,6 +51,11 @@ def round_robin(episodes: list[Episode]) -> list[Episode]:
     return [ep for _, _, ep in sorted(keyed, key=lambda t: (t[0], t[1]))]
 
 
+#: What ``--leaderboard`` (gone) now answers: publishing is a repository script.
+LEADERBOARD_MOVED: Final[str] = (
+    "--leaderboard is not part of the installed package (it wrote into the checkout): replay the submission with "
+    "ex2-bench score, then publish it from the checkout with python benchmark/publish.py SUB REPLAY")
+
 #: What a run folder holds: the files ``ex2-bench`` and ``ex2-bench score`` write, and the
 #: folders they write into.
 RUN_FILES: Final[tuple[str, ...]] = ("run.json", "results.json", "table.md", "trajectories.png", "captions.png",
@@ -86,4 +91,4 @@ def output_folder_problem(out: Path) -> str | None:
     return None
 
 
-__all__ = ["SAFE_NAME", "UsageError", "output_folder_problem", "parse_options", "round_robin"]
+__all__ = ["LEADERBOARD_MOVED", "SAFE_NAME", "UsageError", "output_folder_problem", "parse_options", "round_robin"]

@@ -3,16 +3,16 @@ pack a run into a leaderboard submission and score submissions by replaying them
 
     ex2-bench --agent baselines.ex2 --split mini          run and score an agent
     ex2-bench submit RUN_DIR -o NAME.ex2sub               pack a finished run
-    ex2-bench score NAME.ex2sub [--leaderboard]           replay a submission and score it
+    ex2-bench score NAME.ex2sub                           replay a submission and score it
     ex2-bench compare RUN.json --against BASE.json        paired differences, episode by episode
 
 A run writes into ``--out`` (default ``bench-runs/<name>-<split>``): ``records/`` (one record per
 finished episode, written as it finishes), ``results.json``, ``table.md`` (the paper's Table I
 layout) and ``trajectories.png``. Running the same command again resumes: finished episodes
-are read back, not rerun. ``--leaderboard`` also copies the results into
-``benchmark/results/`` and regenerates ``leaderboard.md``, where the row is marked
-self-reported; rows scored by ``ex2-bench score`` are marked replayed
-(``ex2_gym.bench.submission`` documents the file and what is verified).
+are read back, not rerun. The board takes only replayed submissions (``ex2-bench score``),
+published from the checkout by ``benchmark/publish.py``; the installed package writes only
+into the folders it is given (``ex2_gym.bench.submission`` documents the file and what is
+verified).
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def _parser() -> argparse.ArgumentParser:
                              "longer (default 60; 0: no limit)")
     parser.add_argument("--out", type=Path, default=None, help="run folder")
     parser.add_argument("--name", default=None, help="row name in tables (default from the agent)")
-    parser.add_argument("--leaderboard", action="store_true", help="publish to benchmark/results and leaderboard.md")
+    parser.add_argument("--leaderboard", action="store_true", help=argparse.SUPPRESS)  # moved: benchmark/publish.py
     return parser
 
 
@@ -174,6 +174,10 @@ def _main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     try:
+        if args.leaderboard:
+            from ex2_gym.bench.arguments import LEADERBOARD_MOVED
+
+            raise UsageError(LEADERBOARD_MOVED)
         return _run(args)
     except UsageError as exc:
         parser.exit(2, f"ex2-bench: error: {exc}\n")
@@ -246,13 +250,6 @@ def _run(args: argparse.Namespace) -> int:
     except EpisodeRecordError as exc:
         raise UsageError(str(exc)) from None
     results, report = _write_outputs(out, name, records, track, len(all_episodes), spec, bool(args.captioner))
-    if args.leaderboard:
-        from ex2_gym.bench.report import PublishRefusedError, publish
-
-        try:
-            print(f"updated {publish(out / 'results.json', results, doc, len(all_episodes), report=report)}")
-        except PublishRefusedError as exc:
-            raise UsageError(f"--leaderboard: {exc}; the published results are unchanged") from None
     return 0
 
 

@@ -1,7 +1,7 @@
 """``ex2-bench submit`` and ``ex2-bench score``: leaderboard submissions, packed and replayed.
 
     ex2-bench submit bench-runs/random-mini -o random-mini.ex2sub
-    ex2-bench score random-mini.ex2sub --workers 2 [--leaderboard]
+    ex2-bench score random-mini.ex2sub --workers 2
 
 ``submit`` packs a finished run (its records) into one file (``ex2_gym.bench.submission``).
 ``score`` checks the file, replays every episode from the stored scene, start pose and seed
@@ -178,7 +178,7 @@ def _score_parser() -> argparse.ArgumentParser:
     parser.add_argument("--rescore", action="store_true",
                         help="score a submission whose claims disagree with the replay from the replay, flagged, "
                              "instead of rejecting it")
-    parser.add_argument("--leaderboard", action="store_true", help="publish to benchmark/results and leaderboard.md")
+    parser.add_argument("--leaderboard", action="store_true", help=argparse.SUPPRESS)  # moved: benchmark/publish.py
     parser.add_argument("--against", type=Path, default=None, metavar="RESULTS.json",
                         help="re-verify a board row: exit 0 only if this is the row's submission and its replay "
                              "gives the row's per-episode scores (--against benchmark/results/random-test-216.json)")
@@ -278,6 +278,10 @@ def score_main(argv: list[str]) -> int:
 
 
 def _check_score_args(args: argparse.Namespace) -> None:
+    from ex2_gym.bench.arguments import LEADERBOARD_MOVED
+
+    if args.leaderboard:
+        raise UsageError(LEADERBOARD_MOVED)
     if args.workers < 1 or args.batch < 1:
         raise UsageError(f"--workers {args.workers} / --batch {args.batch}: expected at least 1")
     if args.ray_address and args.backend != "ray":
@@ -290,7 +294,7 @@ def _score(args: argparse.Namespace) -> int:
     from ex2_gym.bench.arguments import output_folder_problem
     from ex2_gym.bench.html import write_run_report
     from ex2_gym.bench.records import EpisodeRecordError, read_run_records
-    from ex2_gym.bench.report import PublishRefusedError, publish, run_markdown, score_records, trajectory_figure
+    from ex2_gym.bench.report import run_markdown, score_records, trajectory_figure
     from ex2_gym.bench.run import EpisodeFailedError, Replay, RunSpec, run_episodes
     from ex2_gym.bench.submission import content_sha256, describe_disagreement, first_disagreement
     from ex2_gym.metrics.records import write_json
@@ -368,9 +372,4 @@ def _score(args: argparse.Namespace) -> int:
     print(f"\nreplayed {len(episodes)} episodes; wrote {out / 'results.json'}, {out / 'table.md'}, {report}")
     if row is not None and not _verified(row, doc, results, args.against, where):
         return 1
-    if args.leaderboard:
-        try:
-            print(f"updated {publish(out / 'results.json', results, set_doc, len(set_episodes), doc, report)}")
-        except PublishRefusedError as exc:
-            raise UsageError(f"--leaderboard: {exc}; the published results are unchanged") from None
     return 0
