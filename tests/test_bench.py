@@ -386,10 +386,10 @@ def test_an_agent_in_the_current_folder_or_given_as_a_file_loads(tmp_path):
     actions = [[json.loads(p.read_text())["actions"] for p in sorted((tmp_path / d / "records").glob("*.json"))]
                for d in "ab"]
     assert len(actions[0]) == 2 and actions[0] == actions[1] and "1" in actions[0][0]
-    missing = _console_bench("--agent", "their_agent", *common, "--out", str(tmp_path / "c"), cwd=folder)
+    missing = _bench("--agent", "their_agent", *common, "--out", str(tmp_path / "c"), cwd=folder)  # in-process
     assert missing.returncode == 2 and "cannot import 'their_agent'" in missing.stderr
     assert "--agent path/to/their_agent.py" in missing.stderr
-    no_file = _console_bench("--agent", "mine/their_agent.py", *common, "--out", str(tmp_path / "c"), cwd=tmp_path)
+    no_file = _bench("--agent", "mine/their_agent.py", *common, "--out", str(tmp_path / "c"), cwd=tmp_path)
     assert no_file.returncode == 2 and "no file 'mine/their_agent.py'" in no_file.stderr
     assert not (tmp_path / "c").exists()
     (folder / "needs.py").write_text("import no_such_library_xyz\n")
@@ -533,7 +533,11 @@ def test_a_runaway_caption_is_refused():
 
 
 def test_the_ray_backend_writes_the_same_records_and_resumes(tmp_path):
-    """Against a local Ray instance started here (ray is in the dev extra)."""
+    """Against a local Ray instance started here (ray is in the dev extra): a run recorded in
+    this process, half of it copied into a new folder, and the rest recorded there by two Ray
+    workers, which find the agent in the driver's current folder: the same record bytes."""
+    import shutil
+
     import ray  # noqa: F401  (fails loudly if the dev extra is not installed)
 
     from ex2_gym.bench.episodes import draw_episode_set
@@ -541,21 +545,18 @@ def test_the_ray_backend_writes_the_same_records_and_resumes(tmp_path):
     split = tmp_path / "set.json"
     split.write_text(json.dumps(draw_episode_set("rayset", "val", per_house=2, houses=2, seed=9, steps=40)))
     local, remote = tmp_path / "local", tmp_path / "ray"
-    common = ["--split", str(split), "--batch", "2"]
-    assert _bench("--agent", "baselines.controls:bump", *common, "--out", str(local)).returncode == 0
-    # two Ray workers, with an agent found in the driver's current folder as Ray's workers find it
+    common = ["--agent", "my_bump", "--split", str(split), "--batch", "2"]
     (tmp_path / "my_bump.py").write_text("from baselines.controls import bump as make_agent\n")
-    res = _console_bench("--agent", "my_bump", *common, "--out", str(remote), "--backend", "ray", "--workers", "2",
-                         cwd=tmp_path)
-    assert res.returncode == 0, res.stderr
+    assert _bench(*common, "--out", str(local), cwd=tmp_path).returncode == 0
     names = sorted(p.name for p in (local / "records").glob("*.json"))
-    assert len(names) == 4 and names == sorted(p.name for p in (remote / "records").glob("*.json"))
-    for name in names:  # the same episodes as the local run, whatever the agent's module is called
-        mine, theirs = (json.loads((d / "records" / name).read_text()) for d in (remote, local))
-        assert {**mine, "agent": None} == {**theirs, "agent": None}
-    (remote / "records" / names[0]).unlink()
-    res = _console_bench("--agent", "my_bump", *common, "--out", str(remote), "--backend", "ray", "--workers", "1",
-                         cwd=tmp_path)
-    assert res.returncode == 0 and "resuming: 3 of 4" in res.stderr, res.stderr
+    assert len(names) == 4
+    (remote / "records").mkdir(parents=True)
+    shutil.copy(local / "run.json", remote / "run.json")
+    for name in names[:2]:
+        shutil.copy(local / "records" / name, remote / "records" / name)
+    res = _console_bench(*common, "--out", str(remote), "--backend", "ray", "--workers", "2", cwd=tmp_path)
+    assert res.returncode == 0 and "resuming: 2 of 4" in res.stderr, res.stderr
+    for name in names:
+        assert (remote / "records" / name).read_bytes() == (local / "records" / name).read_bytes(), name
     mine, theirs = (json.loads((d / "results.json").read_text()) for d in (remote, local))
     assert mine["per_episode"] == theirs["per_episode"] and mine["summary"] == theirs["summary"]
