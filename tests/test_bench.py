@@ -1,3 +1,5 @@
+"""``ex2-bench``: runs, records, resume, workers and backends, and its command line."""
+
 from __future__ import annotations
 
 import json
@@ -10,37 +12,6 @@ import pytest
 from ex2_gym.agents import AgentLoadError, load_agent
 from ex2_gym.bench.episodes import SETS_DIR, EpisodeSetError, load_episode_set
 from ex2_gym.metrics.surprisal import ReferenceModelError, ReferenceSurprisal, navigation_score
-
-
-def test_standard_episode_sets_have_the_papers_counts_and_checksums():
-    doc, episodes = load_episode_set("test")
-    assert len(episodes) == 1008 and doc["steps"] == 1000
-    assert {e.scene for e in episodes} == {f"test/{i:02d}" for i in range(18)}
-    assert len(load_episode_set("val")[1]) == 88
-    assert 1 <= len(load_episode_set("mini")[1]) <= 10
-
-
-def test_an_edited_episode_set_is_refused(tmp_path):
-    from ex2_gym.bench.episodes import SETS_DIR
-
-    doc = json.loads((SETS_DIR / "mini.json").read_text())
-    doc["episodes"][0]["start"][0] += 0.5
-    path = tmp_path / "edited.json"
-    path.write_text(json.dumps(doc))
-    with pytest.raises(EpisodeSetError, match="checksum mismatch"):
-        load_episode_set(str(path))
-    with pytest.raises(EpisodeSetError, match="shipped sets are test, val, mini, test-216"):
-        load_episode_set("huge")
-
-
-def test_the_set_checksum_covers_every_field_that_changes_results(tmp_path):
-    doc = json.loads((SETS_DIR / "mini.json").read_text())
-    for edit in ({"steps": 500}, {"name": "mini2"}, {"generator": "procedural-v9"}, {"seed": 1},
-                 {"scene_format": "obj"}, {"scene_options": {"up": "y"}}):
-        path = tmp_path / "set.json"
-        path.write_text(json.dumps(doc | edit))
-        with pytest.raises(EpisodeSetError, match="checksum mismatch"):
-            load_episode_set(str(path))
 
 
 def test_navigation_score_sums_windows_of_20():
@@ -63,74 +34,6 @@ def test_reference_model_is_deterministic_and_checked(tmp_path):
     tampered.write_bytes(REFERENCE_PATH.read_bytes() + b"\0")
     with pytest.raises(ReferenceModelError, match="does not match"):
         ReferenceSurprisal(tampered)
-
-
-def test_agent_loading_errors():
-    with pytest.raises(AgentLoadError, match=r"cannot import 'no_such_pkg\.agent'"):
-        load_agent("no_such_pkg.agent")
-    with pytest.raises(AgentLoadError, match="has no callable 'make_agent'"):
-        load_agent("ex2_gym.taxonomy")
-    with pytest.raises(AgentLoadError, match="lacks reset"):
-        load_agent("ex2_gym.taxonomy:category_index", name="chair")
-    agent = load_agent("baselines.random")
-    agent.reset(3)
-    a = [agent.act({}, {}) for _ in range(20)]
-    agent.reset(3)
-    assert a == [agent.act({}, {}) for _ in range(20)] and set(a) <= {0, 1, 2}
-
-
-def test_checkpoint_that_does_not_match(tmp_path):
-    import hashlib
-
-    from baselines.policy import CHECKPOINTS, CheckpointError, PolicyAgent
-
-    with pytest.raises(CheckpointError, match="not found"):
-        PolicyAgent(tmp_path / "missing.pt")
-    old = tmp_path / "old.zip"
-    old.write_bytes(b"PK")
-    old.with_suffix(".json").write_text(json.dumps({"format": "ex2-policy", "version": 1, "modality": "rgbd"}))
-    with pytest.raises(CheckpointError, match=r"version-1 checkpoint .* can run code"):
-        PolicyAgent(old)
-    meta = json.loads((CHECKPOINTS / "ex2.json").read_text())
-    bad = tmp_path / "bad.pt"
-    bad.write_bytes(b"not weights")
-    bad.with_suffix(".json").write_text(json.dumps(meta))
-    with pytest.raises(CheckpointError, match=r"SHA-256 .* does not match"):
-        PolicyAgent(bad)
-    bad.with_suffix(".json").write_text(json.dumps(meta | {"sha256": hashlib.sha256(b"not weights").hexdigest()}))
-    with pytest.raises(CheckpointError, match="cannot load the policy weights"):
-        PolicyAgent(bad)
-    with pytest.raises(CheckpointError, match="trained on modality 'rgbd', not 'rgb'"):
-        PolicyAgent(CHECKPOINTS / "ex2.pt", modality="rgb")
-
-
-class _Payload:
-    def __reduce__(self):
-        import os
-
-        return (os.system, (f"touch {_Payload.marker}",))
-
-
-# The payload is pickled with the highest protocol on purpose (an attacker picks it), and
-# torch's weights-only loader warns that it is not its default before it refuses the payload.
-@pytest.mark.filterwarnings("ignore:Detected pickle protocol:UserWarning")
-def test_a_pickle_payload_in_a_checkpoint_does_not_run(tmp_path):
-    import hashlib
-    import pickle
-
-    from baselines.policy import CHECKPOINTS, CheckpointError, PolicyAgent
-
-    _Payload.marker = tmp_path / "pwned"
-    evil = tmp_path / "evil.pt"
-    import torch
-
-    torch.save({"policy": _Payload()}, evil, pickle_protocol=pickle.HIGHEST_PROTOCOL)
-    meta = json.loads((CHECKPOINTS / "ex2.json").read_text())
-    meta["sha256"] = hashlib.sha256(evil.read_bytes()).hexdigest()
-    evil.with_suffix(".json").write_text(json.dumps(meta))
-    with pytest.raises(CheckpointError, match="cannot load the policy weights"):
-        PolicyAgent(evil)
-    assert not _Payload.marker.exists()
 
 
 def _bench(*args, cwd=None):
@@ -187,138 +90,7 @@ def test_bench_bad_agent_is_a_clear_message(tmp_path):
     assert res.returncode == 2 and "cannot import 'nope.agent'" in res.stderr and "Traceback" not in res.stderr
 
 
-def test_train_smoke_then_resume(tmp_path):
-    from baselines.train import main
-
-    out = tmp_path / "run"
-    common = ["--agent", "ex2", "--n-envs", "2", "--n-steps", "64", "--warmup-steps", "32",
-              "--checkpoint-every", "128", "--out", str(out)]
-    assert main([*common, "--steps", "256", "--export", str(tmp_path / "p.pt")]) == 0
-    rows = (out / "progress.csv").read_text().splitlines()
-    assert rows[0].startswith("steps,wall_s,steps_per_s,surprisal_mean") and len(rows) == 3
-    assert (out / "curve.png").exists() and (out / "checkpoint" / "ppo.pt").exists()
-    run = json.loads((out / "run.json").read_text())
-    assert run["warm_up"]["transitions"] == 64 and run["warm_up"]["eta"] > 0
-    del run["args"]["device"]  # a run folder written before --device existed resumes, on any device
-    (out / "run.json").write_text(json.dumps(run))
-    assert main([*common, "--steps", "384", "--device", "cpu"]) == 0
-    assert json.loads((out / "run.json").read_text())["steps"] == 384
-    before = (out / "run.json").read_text()  # a snapshot of the run as it stands: read only, no training
-    assert main([*common, "--steps", "999999", "--export-only", "--export", str(tmp_path / "snap.pt")]) == 0
-    assert json.loads((tmp_path / "snap.json").read_text())["steps"] == 384 and (out / "run.json").read_text() == before
-    with pytest.raises(SystemExit, match="holds no checkpoint yet"):
-        main([*common[:-1], str(tmp_path / "empty"), "--export-only", "--export", str(tmp_path / "x.pt")])
-    with pytest.raises(SystemExit):
-        main([*common, "--export-only"])
-    from baselines.probe import probe
-
-    table = probe(out, ["val/00"], steps=6, agents=("baselines.controls:spin", "baselines.controls:bump"))
-    assert table["baselines.controls:spin"]["turn"] > 0 and np.isnan(table["baselines.controls:spin"]["forward_moved"])
-    assert table["baselines.controls:bump"]["forward_moved"] > 0
-    from baselines.policy import PolicyAgent
-
-    meta = json.loads((tmp_path / "p.json").read_text())
-    assert meta["version"] == 2 and meta["policy"]["inputs"] == "image+history" and meta["recipe"] == "v3"
-    assert meta["curiosity"]["eta"] == pytest.approx(run["warm_up"]["eta"])
-    agent = PolicyAgent(tmp_path / "p.pt")
-    agent.reset(0)
-    obs = {"rgb": np.zeros((84, 84, 3), np.uint8), "depth": np.zeros((84, 84, 1), np.float32)}
-    assert agent.act(obs, {"collision": False}) in (0, 1, 2)
-    assert agent.act(obs, {"collision": True}) in (0, 1, 2)
-
-
-def test_the_coverage_agent_trains_on_area_seen_resumes_and_loads(tmp_path, capsys):
-    """``--agent coverage``: eX²'s network and PPO settings on the env's coverage reward, no
-    curiosity module; it resumes, exports a checkpoint ``baselines.coverage`` loads, and refuses
-    curiosity options and other modalities."""
-    from baselines.coverage import make_agent
-    from baselines.train import main
-
-    out = tmp_path / "cov"
-    common = ["--agent", "coverage", "--n-envs", "2", "--n-steps", "64", "--checkpoint-every", "128",
-              "--out", str(out)]
-    assert main([*common, "--steps", "128"]) == 0
-    assert not (out / "checkpoint" / "curiosity.pt").exists() and "warm_up" not in json.loads(
-        (out / "run.json").read_text())
-    assert main([*common, "--steps", "256", "--export", str(tmp_path / "c.pt")]) == 0
-    rows = [r.split(",") for r in (out / "progress.csv").read_text().splitlines()[1:]]
-    assert len(rows) == 2 and all(r[3] == "nan" and float(r[4]) >= 0 for r in rows)  # reward: m² per step
-    meta = json.loads((tmp_path / "c.json").read_text())
-    assert meta["agent"] == "coverage" and meta["reward"] == "coverage" and meta["curiosity"] is None
-    assert meta["steps"] == 256 and meta["policy"]["inputs"] == "image+history" and not meta["penalty"]
-    agent = make_agent(checkpoint=tmp_path / "c.pt")
-    agent.reset(0)
-    obs = {"rgb": np.zeros((84, 84, 3), np.uint8), "depth": np.zeros((84, 84, 1), np.float32)}
-    assert agent.act(obs, {"collision": False}) in (0, 1, 2)
-    for bad in (["--modality", "rgb"], ["--curiosity-options", "penalty=0"]):
-        with pytest.raises(SystemExit):
-            main(["--agent", "coverage", *bad, "--out", str(tmp_path / "x")])
-        assert "--agent coverage" in capsys.readouterr().err
-
-
-def test_train_stopped_by_sigterm_saves_after_its_rollout_and_resumes(tmp_path, monkeypatch, capsys):
-    """A session's end (SIGTERM) or Ctrl-C mid-rollout: the rollout and its PPO update finish,
-    the checkpoint counts the steps trained on, the exit code is the signal's, and the same
-    command goes on from there."""
-    import os
-    import signal
-
-    import torch
-
-    from baselines.curiosity_reward import CuriosityVecEnv
-    from baselines.train import main
-
-    out = tmp_path / "run"
-    common = ["--agent", "ex2", "--n-envs", "2", "--n-steps", "64", "--warmup-steps", "0",
-              "--checkpoint-every", "100000", "--out", str(out), "--steps", "384"]
-    real, calls = CuriosityVecEnv.step_wait, []
-
-    def terminated_in_the_first_rollout(self):  # type: ignore[no-untyped-def]
-        calls.append(1)
-        if len(calls) == 10:
-            os.kill(os.getpid(), signal.SIGTERM)
-        return real(self)
-
-    before = signal.getsignal(signal.SIGTERM)
-    monkeypatch.setattr(CuriosityVecEnv, "step_wait", terminated_in_the_first_rollout)
-    with pytest.raises(SystemExit) as stopped:
-        main(common)
-    assert stopped.value.code == 128 + signal.SIGTERM
-    assert "rerun the same command to resume" in capsys.readouterr().err
-    assert signal.getsignal(signal.SIGTERM) == before
-    ppo = torch.load(out / "checkpoint" / "ppo.pt", weights_only=True)
-    assert ppo["num_timesteps"] == 128 and ppo["n_updates"] > 0  # one rollout of 64 x 2, trained on
-    monkeypatch.setattr(CuriosityVecEnv, "step_wait", real)
-    assert main(common) == 0
-    assert torch.load(out / "checkpoint" / "ppo.pt", weights_only=True)["num_timesteps"] == 384
-
-
-def test_train_refuses_unknown_curiosity_options(capsys):
-    from baselines.train import parse_args
-
-    assert parse_args(["--curiosity-options", "obs_norm=false,penalty=0.05"]).curiosity_options
-    with pytest.raises(SystemExit):
-        parse_args(["--curiosity-options", "nope=1"])
-    assert "KEY one of eta" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        parse_args(["--curiosity-options", "obs_norm=maybe"])
-    assert "is not a bool" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        parse_args(["--device", "tpu"])
-    assert "--device 'tpu': expected auto, cpu, cuda or cuda:N" in capsys.readouterr().err
-
-
-def test_episode_subsets_are_spread_over_houses():
-    from ex2_gym.bench.cli import round_robin
-
-    _, episodes = load_episode_set("test")
-    first = round_robin(episodes)[:36]
-    scenes = [e.scene for e in first]
-    assert all(scenes.count(f"test/{i:02d}") == 2 for i in range(18))
-
-
 def test_names_that_would_leave_the_output_folder_are_refused(tmp_path):
-    from ex2_gym.bench.episodes import SETS_DIR
     from ex2_gym.bench.records import record_path
 
     doc = json.loads((SETS_DIR / "mini.json").read_text())

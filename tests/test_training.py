@@ -1,0 +1,129 @@
+"""``ex2-train``: train, stop, resume and export the PPO baselines."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+
+def test_train_smoke_then_resume(tmp_path):
+    from baselines.train import main
+
+    out = tmp_path / "run"
+    common = ["--agent", "ex2", "--n-envs", "2", "--n-steps", "64", "--warmup-steps", "32",
+              "--checkpoint-every", "128", "--out", str(out)]
+    assert main([*common, "--steps", "256", "--export", str(tmp_path / "p.pt")]) == 0
+    rows = (out / "progress.csv").read_text().splitlines()
+    assert rows[0].startswith("steps,wall_s,steps_per_s,surprisal_mean") and len(rows) == 3
+    assert (out / "curve.png").exists() and (out / "checkpoint" / "ppo.pt").exists()
+    run = json.loads((out / "run.json").read_text())
+    assert run["warm_up"]["transitions"] == 64 and run["warm_up"]["eta"] > 0
+    del run["args"]["device"]  # a run folder written before --device existed resumes, on any device
+    (out / "run.json").write_text(json.dumps(run))
+    assert main([*common, "--steps", "384", "--device", "cpu"]) == 0
+    assert json.loads((out / "run.json").read_text())["steps"] == 384
+    before = (out / "run.json").read_text()  # a snapshot of the run as it stands: read only, no training
+    assert main([*common, "--steps", "999999", "--export-only", "--export", str(tmp_path / "snap.pt")]) == 0
+    assert json.loads((tmp_path / "snap.json").read_text())["steps"] == 384 and (out / "run.json").read_text() == before
+    with pytest.raises(SystemExit, match="holds no checkpoint yet"):
+        main([*common[:-1], str(tmp_path / "empty"), "--export-only", "--export", str(tmp_path / "x.pt")])
+    with pytest.raises(SystemExit):
+        main([*common, "--export-only"])
+    from baselines.probe import probe
+
+    table = probe(out, ["val/00"], steps=6, agents=("baselines.controls:spin", "baselines.controls:bump"))
+    assert table["baselines.controls:spin"]["turn"] > 0 and np.isnan(table["baselines.controls:spin"]["forward_moved"])
+    assert table["baselines.controls:bump"]["forward_moved"] > 0
+    from baselines.policy import PolicyAgent
+
+    meta = json.loads((tmp_path / "p.json").read_text())
+    assert meta["version"] == 2 and meta["policy"]["inputs"] == "image+history" and meta["recipe"] == "v3"
+    assert meta["curiosity"]["eta"] == pytest.approx(run["warm_up"]["eta"])
+    agent = PolicyAgent(tmp_path / "p.pt")
+    agent.reset(0)
+    obs = {"rgb": np.zeros((84, 84, 3), np.uint8), "depth": np.zeros((84, 84, 1), np.float32)}
+    assert agent.act(obs, {"collision": False}) in (0, 1, 2)
+    assert agent.act(obs, {"collision": True}) in (0, 1, 2)
+
+
+def test_the_coverage_agent_trains_on_area_seen_resumes_and_loads(tmp_path, capsys):
+    """``--agent coverage``: eX²'s network and PPO settings on the env's coverage reward, no
+    curiosity module; it resumes, exports a checkpoint ``baselines.coverage`` loads, and refuses
+    curiosity options and other modalities."""
+    from baselines.coverage import make_agent
+    from baselines.train import main
+
+    out = tmp_path / "cov"
+    common = ["--agent", "coverage", "--n-envs", "2", "--n-steps", "64", "--checkpoint-every", "128",
+              "--out", str(out)]
+    assert main([*common, "--steps", "128"]) == 0
+    assert not (out / "checkpoint" / "curiosity.pt").exists() and "warm_up" not in json.loads(
+        (out / "run.json").read_text())
+    assert main([*common, "--steps", "256", "--export", str(tmp_path / "c.pt")]) == 0
+    rows = [r.split(",") for r in (out / "progress.csv").read_text().splitlines()[1:]]
+    assert len(rows) == 2 and all(r[3] == "nan" and float(r[4]) >= 0 for r in rows)  # reward: m² per step
+    meta = json.loads((tmp_path / "c.json").read_text())
+    assert meta["agent"] == "coverage" and meta["reward"] == "coverage" and meta["curiosity"] is None
+    assert meta["steps"] == 256 and meta["policy"]["inputs"] == "image+history" and not meta["penalty"]
+    agent = make_agent(checkpoint=tmp_path / "c.pt")
+    agent.reset(0)
+    obs = {"rgb": np.zeros((84, 84, 3), np.uint8), "depth": np.zeros((84, 84, 1), np.float32)}
+    assert agent.act(obs, {"collision": False}) in (0, 1, 2)
+    for bad in (["--modality", "rgb"], ["--curiosity-options", "penalty=0"]):
+        with pytest.raises(SystemExit):
+            main(["--agent", "coverage", *bad, "--out", str(tmp_path / "x")])
+        assert "--agent coverage" in capsys.readouterr().err
+
+
+def test_train_stopped_by_sigterm_saves_after_its_rollout_and_resumes(tmp_path, monkeypatch, capsys):
+    """A session's end (SIGTERM) or Ctrl-C mid-rollout: the rollout and its PPO update finish,
+    the checkpoint counts the steps trained on, the exit code is the signal's, and the same
+    command goes on from there."""
+    import os
+    import signal
+
+    import torch
+
+    from baselines.curiosity_reward import CuriosityVecEnv
+    from baselines.train import main
+
+    out = tmp_path / "run"
+    common = ["--agent", "ex2", "--n-envs", "2", "--n-steps", "64", "--warmup-steps", "0",
+              "--checkpoint-every", "100000", "--out", str(out), "--steps", "384"]
+    real, calls = CuriosityVecEnv.step_wait, []
+
+    def terminated_in_the_first_rollout(self):  # type: ignore[no-untyped-def]
+        calls.append(1)
+        if len(calls) == 10:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return real(self)
+
+    before = signal.getsignal(signal.SIGTERM)
+    monkeypatch.setattr(CuriosityVecEnv, "step_wait", terminated_in_the_first_rollout)
+    with pytest.raises(SystemExit) as stopped:
+        main(common)
+    assert stopped.value.code == 128 + signal.SIGTERM
+    assert "rerun the same command to resume" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGTERM) == before
+    ppo = torch.load(out / "checkpoint" / "ppo.pt", weights_only=True)
+    assert ppo["num_timesteps"] == 128 and ppo["n_updates"] > 0  # one rollout of 64 x 2, trained on
+    monkeypatch.setattr(CuriosityVecEnv, "step_wait", real)
+    assert main(common) == 0
+    assert torch.load(out / "checkpoint" / "ppo.pt", weights_only=True)["num_timesteps"] == 384
+
+
+def test_train_refuses_unknown_curiosity_options(capsys):
+    from baselines.train import parse_args
+
+    assert parse_args(["--curiosity-options", "obs_norm=false,penalty=0.05"]).curiosity_options
+    with pytest.raises(SystemExit):
+        parse_args(["--curiosity-options", "nope=1"])
+    assert "KEY one of eta" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        parse_args(["--curiosity-options", "obs_norm=maybe"])
+    assert "is not a bool" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        parse_args(["--device", "tpu"])
+    assert "--device 'tpu': expected auto, cpu, cuda or cuda:N" in capsys.readouterr().err
