@@ -568,3 +568,25 @@ def test_records_deleted_mid_run_are_named_and_a_rerun_records_them_again(tmp_pa
     assert bench(argv) == 0
     assert "resuming: 1 of 2 episodes already recorded" in capsys.readouterr().err
     assert len(list((tmp_path / "run" / "records").glob("*.json"))) == 2
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda m: m["config"].update(heads="8"), "field 'config.heads' is '8'; expected an integer"),
+    (lambda m: m.pop("config"), "field 'config' is missing"),
+    (lambda m: m["config"].update(dropout=2), "field 'config.dropout' is 2; expected a value <= 1"),
+    (lambda m: m.update(vocabulary=5), "field 'vocabulary' is 5; expected a list"),
+])
+def test_a_captioner_manifest_with_a_bad_field_names_it(tmp_path, edit, message):
+    import shutil
+
+    from baselines.captioners.transformer import TransformerCaptioner
+    from baselines.policy import CHECKPOINTS
+    from ex2_gym.captioning import CaptionerError
+
+    meta = json.loads((CHECKPOINTS / "captioner-L1.json").read_text())
+    edit(meta)
+    shutil.copy(CHECKPOINTS / "captioner-L1.pt", tmp_path / "mine.pt")
+    (tmp_path / "mine.json").write_text(json.dumps(meta))
+    with pytest.raises(CaptionerError) as err:
+        TransformerCaptioner(tmp_path / "mine.pt")
+    assert str(err.value).startswith(f"{tmp_path / 'mine.json'}: {message}")

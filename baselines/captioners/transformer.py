@@ -14,16 +14,42 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
 
 from ex2_gym.captioning import CaptionerError, View
+from ex2_gym.schema import Document, Fraction, Positive, parse_json, validate
 
 #: The layer count ``--captioner baselines.captioners.transformer`` loads without options: the
 #: 2-layer model, which covers best in Table II (the paper's finding, and this benchmark's).
 #: A fixed default, not the deepest file present, so exporting a 3- or 6-layer model into
 #: ``baselines/checkpoints/`` (``LAYERS="3 6" train_captioners.sh``) does not change it.
 DEFAULT_LAYERS = 2
+
+
+class ModelConfig(Document):
+    """``config``: the Transformer's sizes (``CaptionerConfig``)."""
+
+    vocab_size: Positive
+    region_dim: Positive = 320
+    layers: Positive = 2
+    d_model: Positive = 512
+    heads: Positive = 8
+    ffn: Positive = 2048
+    dropout: Fraction = 0.1
+    max_len: Positive = 24
+
+
+class CaptionerManifest(Document):
+    """What loading an exported captioner reads of its ``captioner-L<N>.json`` (the rest is
+    provenance: training steps, schedule, wall time, commands)."""
+
+    layers: Positive
+    config: ModelConfig
+    vocabulary: Annotated[list[str], Field(min_length=5)]  # <pad> <bos> <eos> <unk>, then the words
+    sha256: Annotated[str, Field(pattern=r"^[0-9a-f]{64}$")]
 
 
 class TransformerCaptioner:
@@ -62,13 +88,17 @@ class TransformerCaptioner:
             raise CaptionerError(f"{path}: the captioner's {missing} not found; train and export one with "
                                  f"ex2-captions train --layers {n} && ex2-captions export --layers {n} -o {path}, "
                                  f"or pass layers=N for one of those shipped ({shipped})")
-        manifest = json.loads(manifest_path.read_text())
-        if manifest.get("format") != CAPTIONER_FORMAT or manifest.get("version") != CAPTIONER_VERSION:
+        fix = "; export the captioner again with ex2-captions export"
+        manifest = parse_json(manifest_path.read_bytes(), str(manifest_path), CaptionerError, fix)
+        if not isinstance(manifest, dict) or manifest.get("format") != CAPTIONER_FORMAT or \
+                manifest.get("version") != CAPTIONER_VERSION:
             raise CaptionerError(f"{manifest_path}: not an {CAPTIONER_FORMAT} version {CAPTIONER_VERSION} manifest")
+        checked = validate(CaptionerManifest, manifest, str(manifest_path), CaptionerError, fix,
+                           what="a captioner manifest")
         if hashlib.sha256(path.read_bytes()).hexdigest() != manifest.get("sha256"):
             raise CaptionerError(f"{path}: SHA-256 does not match its manifest; the weights were changed or belong to "
                                  "another export: export them again with ex2-captions export")
-        cfg = CaptionerConfig(**manifest["config"])
+        cfg = CaptionerConfig(**{k: getattr(checked.config, k) for k in ModelConfig.model_fields})
         vocab = Vocabulary(manifest["vocabulary"][4:])
         if len(vocab) != cfg.vocab_size or cfg.layers != manifest.get("layers"):
             raise CaptionerError(f"{manifest_path}: vocabulary of {len(vocab)} words / {cfg.layers} layers disagree "
