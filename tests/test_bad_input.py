@@ -590,3 +590,23 @@ def test_a_captioner_manifest_with_a_bad_field_names_it(tmp_path, edit, message)
     with pytest.raises(CaptionerError) as err:
         TransformerCaptioner(tmp_path / "mine.pt")
     assert str(err.value).startswith(f"{tmp_path / 'mine.json'}: {message}")
+
+
+def test_a_resumed_record_of_another_captioner_is_refused_even_without_run_json(tmp_path, capsys):
+    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.bench.episodes import draw_episode_set
+
+    (tmp_path / "set.json").write_text(json.dumps(draw_episode_set("two", "val", per_house=2, houses=1, seed=3,
+                                                                   steps=40)))
+    common = ["--agent", "baselines.random", "--split", str(tmp_path / "set.json"), "--out", str(tmp_path / "run")]
+    assert bench([*common, "--captioner", "baselines.captioners.oracle", "--episodes", "1"]) == 0
+    (tmp_path / "run" / "run.json").unlink()  # as the corrupt-run.json message advises
+    record = next((tmp_path / "run" / "records").glob("*.json")).read_bytes()
+    results = (tmp_path / "run" / "results.json").read_bytes()
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as stop:
+        bench([*common, "--captioner", "baselines.captioners.constant"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "its captioner is {'spec': 'baselines.captioners.oracle', 'options': {}}" in err
+    assert next((tmp_path / "run" / "records").glob("*.json")).read_bytes() == record
+    assert (tmp_path / "run" / "results.json").read_bytes() == results  # one row never mixes two captioners

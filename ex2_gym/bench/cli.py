@@ -230,8 +230,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.speaker_period != 20:
         run_meta["speaker_period"] = args.speaker_period
     _check_run_folder(out, run_meta)
+    captioner_of = {"spec": args.captioner, "options": cap_options} if args.captioner else None
     done, todo = _recorded(out, episodes, {"steps": spec.steps, "episode_set": spec.episode_set,
-                                          "agent": {"spec": args.agent, "options": options}})
+                                          "agent": {"spec": args.agent, "options": options},
+                                          "captioner": captioner_of, "speaker_period": spec.speaker_period})
     if done:
         print(f"resuming: {done} of {len(episodes)} episodes already recorded in {out}", file=sys.stderr)
     if todo:

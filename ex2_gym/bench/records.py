@@ -161,12 +161,21 @@ def record_path(out: Path, episode_id: str) -> Path:
 
 def matches_episode(doc: dict[str, Any], episode: Any, spec: dict[str, Any]) -> str | None:
     """Why a record on disk does not stand for ``episode`` of this run (``None`` if it does):
-    its episode id, scene, start, seed, steps and agent must all match."""
+    its episode id, scene, start, seed, steps and agent must all match, and so must the
+    captioner (spec and options; ``None`` for none) and the speaker's period where ``spec``
+    names them (``ex2-bench`` does; a replay checks the captions themselves)."""
     expected = {"episode": episode.id, "scene": episode.scene, "start": list(episode.start), "seed": episode.seed,
                 "steps": spec["steps"], "agent": spec["agent"], "episode_set": spec["episode_set"]}
     for key, value in expected.items():
         if doc.get(key) != value:
             return f"its {key!r} is {doc.get(key)!r}, this run has {value!r}"
+    if "captioner" in spec:
+        cap = doc.get("captioner")
+        theirs = None if cap is None else {"spec": cap.get("spec"), "options": cap.get("options")}
+        if theirs != spec["captioner"]:
+            return f"its captioner is {theirs!r}, this run has {spec['captioner']!r}"
+    if "speaker_period" in spec and doc.get("version", 1) >= 2 and doc.get("speaker_period") != spec["speaker_period"]:
+        return f"its speaker_period is {doc.get('speaker_period')!r}, this run has {spec['speaker_period']!r}"
     return None
 
 
