@@ -23,9 +23,9 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field
 
-from ex2_gym.schema import Document, parse_json, validate
+from ex2_gym.schema import Document, one_of, parse_json, validate
 from ex2_gym.wrappers import MODALITIES, PAPER_STACK, POLICY_INPUTS, FrameStack, policy_state, state_size
 
 CHECKPOINT_FORMAT = "ex2-policy"
@@ -38,15 +38,8 @@ class CheckpointError(ValueError):
 
 
 class PolicySection(Document):
-    inputs: str = "image"
+    inputs: Annotated[str, one_of(POLICY_INPUTS)] = "image"
     kwargs: dict[str, Any] = {}
-
-    @field_validator("inputs")
-    @classmethod
-    def _known(cls, inputs: str) -> str:
-        if inputs not in POLICY_INPUTS:
-            raise ValueError(f"expected one of {', '.join(map(repr, POLICY_INPUTS))}")
-        return inputs
 
 
 class PolicyManifest(Document):
@@ -54,16 +47,9 @@ class PolicyManifest(Document):
 
     format: Literal["ex2-policy"]
     version: Literal[2]
-    modality: str
+    modality: Annotated[str, one_of(MODALITIES)]
     policy: PolicySection = PolicySection()
     sha256: Annotated[str, Field(pattern=r"^[0-9a-f]{64}$")]
-
-    @field_validator("modality")
-    @classmethod
-    def _modality(cls, modality: str) -> str:
-        if modality not in MODALITIES:
-            raise ValueError(f"expected one of {', '.join(map(repr, MODALITIES))}")
-        return modality
 
 
 def read_metadata(path: Path) -> dict[str, Any]:

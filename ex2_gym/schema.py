@@ -21,7 +21,7 @@ from typing import Annotated, Any, Final, TypeVar
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
 
 __all__ = ["Count", "Document", "Finite", "Fraction", "NonEmptyStr", "NonNegative", "Positive", "Text", "json_type",
-           "load_weights", "parse_json", "validate"]
+           "load_weights", "one_of", "parse_json", "validate"]
 
 #: The deepest JSON nesting a reader accepts (every format nests at most 5 levels).
 MAX_DEPTH: Final[int] = 64
@@ -46,6 +46,17 @@ def _unicode(text: str) -> str:
 
 #: A string that is valid Unicode (no lone surrogates), as every text a scorer reads must be.
 Text = Annotated[str, AfterValidator(_unicode)]
+
+
+def one_of(choices: Any) -> AfterValidator:
+    """A field validator for a string that must be one of ``choices`` (named in the error)."""
+
+    def check(value: str) -> str:
+        if value not in choices:
+            raise ValueError(f"expected one of {', '.join(map(repr, choices))}")
+        return value
+
+    return AfterValidator(check)
 
 
 class Document(BaseModel):

@@ -320,24 +320,37 @@ def test_ex2_train_names_a_corrupt_run_json_and_keeps_it(tmp_path, content, mess
     assert (tmp_path / "run" / "run.json").read_text() == content and not (tmp_path / "run" / "checkpoint").exists()
 
 
-@pytest.mark.parametrize(("edit", "message"), [
-    (lambda m: m.update(modality="thermal"), "field 'modality' is 'thermal': expected one of 'rgbd', 'rgb', 'depth'"),
-    (lambda m: m["policy"].update(inputs="image+smell"), "field 'policy.inputs' is 'image+smell': expected one of"),
-    (lambda m: m.update(sha256=5), "field 'sha256' is 5; expected a string"),
-    (lambda m: m.update(version="2"), "field 'version' is '2'; expected 2"),
-    (lambda m: m.update(policy=[1]), "field 'policy' is a list of 1; expected an object"),
-])
-def test_a_checkpoint_manifest_with_a_bad_field_names_it(tmp_path, edit, message):
+MANIFEST_CASES = [
+    ("ex2", lambda m: m.update(modality="thermal"),
+     "field 'modality' is 'thermal': expected one of 'rgbd', 'rgb', 'depth'"),
+    ("ex2", lambda m: m["policy"].update(inputs="image+smell"),
+     "field 'policy.inputs' is 'image+smell': expected one of"),
+    ("ex2", lambda m: m.update(sha256=5), "field 'sha256' is 5; expected a string"),
+    ("ex2", lambda m: m.update(version="2"), "field 'version' is '2'; expected 2"),
+    ("ex2", lambda m: m.update(policy=[1]), "field 'policy' is a list of 1; expected an object"),
+    ("captioner-L1", lambda m: m["config"].update(heads="8"), "field 'config.heads' is '8'; expected an integer"),
+    ("captioner-L1", lambda m: m.pop("config"), "field 'config' is missing"),
+    ("captioner-L1", lambda m: m["config"].update(dropout=2), "field 'config.dropout' is 2; expected a value <= 1"),
+    ("captioner-L1", lambda m: m.update(vocabulary=5), "field 'vocabulary' is 5; expected a list"),
+]
+
+
+@pytest.mark.parametrize(("shipped", "edit", "message"), MANIFEST_CASES)
+def test_a_checkpoint_manifest_with_a_bad_field_names_it(tmp_path, shipped, edit, message):
+    """A policy's or a captioner's manifest (NAME.json beside NAME.pt) with one field wrong."""
     import shutil
 
+    from baselines.captioners.transformer import TransformerCaptioner
     from baselines.policy import CHECKPOINTS, CheckpointError, PolicyAgent
+    from ex2_gym.captioning import CaptionerError
 
-    meta = json.loads((CHECKPOINTS / "ex2.json").read_text())
+    meta = json.loads((CHECKPOINTS / f"{shipped}.json").read_text())
     edit(meta)
-    shutil.copy(CHECKPOINTS / "ex2.pt", tmp_path / "mine.pt")
+    shutil.copy(CHECKPOINTS / f"{shipped}.pt", tmp_path / "mine.pt")
     (tmp_path / "mine.json").write_text(json.dumps(meta))
-    with pytest.raises(CheckpointError) as err:
-        PolicyAgent(tmp_path / "mine.pt")
+    load, error = (PolicyAgent, CheckpointError) if shipped == "ex2" else (TransformerCaptioner, CaptionerError)
+    with pytest.raises(error) as err:
+        load(tmp_path / "mine.pt")
     assert str(err.value).startswith(f"{tmp_path / 'mine.json'}: {message}")
 
 
@@ -568,28 +581,6 @@ def test_records_deleted_mid_run_are_named_and_a_rerun_records_them_again(tmp_pa
     assert bench(argv) == 0
     assert "resuming: 1 of 2 episodes already recorded" in capsys.readouterr().err
     assert len(list((tmp_path / "run" / "records").glob("*.json"))) == 2
-
-
-@pytest.mark.parametrize(("edit", "message"), [
-    (lambda m: m["config"].update(heads="8"), "field 'config.heads' is '8'; expected an integer"),
-    (lambda m: m.pop("config"), "field 'config' is missing"),
-    (lambda m: m["config"].update(dropout=2), "field 'config.dropout' is 2; expected a value <= 1"),
-    (lambda m: m.update(vocabulary=5), "field 'vocabulary' is 5; expected a list"),
-])
-def test_a_captioner_manifest_with_a_bad_field_names_it(tmp_path, edit, message):
-    import shutil
-
-    from baselines.captioners.transformer import TransformerCaptioner
-    from baselines.policy import CHECKPOINTS
-    from ex2_gym.captioning import CaptionerError
-
-    meta = json.loads((CHECKPOINTS / "captioner-L1.json").read_text())
-    edit(meta)
-    shutil.copy(CHECKPOINTS / "captioner-L1.pt", tmp_path / "mine.pt")
-    (tmp_path / "mine.json").write_text(json.dumps(meta))
-    with pytest.raises(CaptionerError) as err:
-        TransformerCaptioner(tmp_path / "mine.pt")
-    assert str(err.value).startswith(f"{tmp_path / 'mine.json'}: {message}")
 
 
 def test_a_resumed_record_of_another_captioner_is_refused_even_without_run_json(tmp_path, capsys):
