@@ -25,7 +25,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from ex2_gym.bench.episodes import Episode
     from ex2_gym.bench.run import RunSpec
 
 from ex2_gym.bench.arguments import SAFE_NAME, UsageError, output_folder_problem, parse_options, round_robin
@@ -138,29 +137,6 @@ def _check_run_folder(out: Path, run_meta: dict[str, Any]) -> None:
                          "settings; pass another --out")
 
 
-def _recorded(out: Path, episodes: list[Episode], run: dict[str, Any]) -> tuple[int, list[Episode]]:
-    """How many of ``episodes`` are recorded in ``out`` already (each checked against the
-    ``run``: steps, set, agent), and the ones still to run."""
-    from ex2_gym.bench.records import EpisodeRecordError, matches_episode, read_record, record_path
-
-    done, todo = 0, []
-    for ep in episodes:
-        path = record_path(out, ep.id)
-        if not path.exists():
-            todo.append(ep)
-            continue
-        try:
-            rec = read_record(path)
-        except EpisodeRecordError as exc:
-            raise UsageError(str(exc)) from None
-        why = matches_episode(rec, ep, run)
-        if why:
-            raise UsageError(f"{path}: recorded for another episode or run ({why}); pass another --out or "
-                             "delete the file to rerun that episode")
-        done += 1
-    return done, todo
-
-
 def _main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] in ("submit", "score"):
@@ -189,7 +165,7 @@ def _run(args: argparse.Namespace) -> int:
     from ex2_gym.agents import AgentLoadError, is_privileged, load_agent
     from ex2_gym.bench.episodes import EpisodeSetError, load_episode_set
     from ex2_gym.bench.episodes import scene_root as scene_root_of
-    from ex2_gym.bench.records import EpisodeRecordError, read_run_records
+    from ex2_gym.bench.records import EpisodeRecordError, read_run_records, split_recorded
 
     _check_counts(args)
     try:
@@ -231,9 +207,12 @@ def _run(args: argparse.Namespace) -> int:
         run_meta["speaker_period"] = args.speaker_period
     _check_run_folder(out, run_meta)
     captioner_of = {"spec": args.captioner, "options": cap_options} if args.captioner else None
-    done, todo = _recorded(out, episodes, {"steps": spec.steps, "episode_set": spec.episode_set,
-                                          "agent": {"spec": args.agent, "options": options},
-                                          "captioner": captioner_of, "speaker_period": spec.speaker_period})
+    try:
+        done, todo = split_recorded(out, episodes, {"steps": spec.steps, "episode_set": spec.episode_set,
+                                                   "agent": {"spec": args.agent, "options": options},
+                                                   "captioner": captioner_of, "speaker_period": spec.speaker_period})
+    except EpisodeRecordError as exc:
+        raise UsageError(str(exc)) from None
     if done:
         print(f"resuming: {done} of {len(episodes)} episodes already recorded in {out}", file=sys.stderr)
     if todo:

@@ -29,6 +29,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, Final, Literal
 
@@ -195,6 +196,27 @@ def read_record(path: Path) -> dict[str, Any]:
                                  "rerun into a new --out folder")
     validate(EpisodeRecord, doc, str(path), EpisodeRecordError, _FIX, what="an episode record")
     return doc
+
+
+def split_recorded(out: Path, episodes: list[Any], run: dict[str, Any],
+                   why_not: Callable[[dict[str, Any], Any], str | None] = lambda rec, ep: None,
+                   fix: str = "pass another --out or delete the file to rerun that episode") -> tuple[int, list[Any]]:
+    """How many of ``episodes`` are recorded in the run folder ``out`` already, and the ones
+    still to run. Each record found is read (:func:`read_record`) and must stand for its
+    episode of this ``run`` (:func:`matches_episode`, then ``why_not``, the caller's own
+    check); otherwise :class:`EpisodeRecordError` names the file, why, and ``fix``."""
+    done, todo = 0, []
+    for ep in episodes:
+        path = record_path(out, ep.id)
+        if not path.exists():
+            todo.append(ep)
+            continue
+        rec = read_record(path)
+        why = matches_episode(rec, ep, run) or why_not(rec, ep)
+        if why:
+            raise EpisodeRecordError(f"{path}: recorded for another episode or run ({why}); {fix}")
+        done += 1
+    return done, todo
 
 
 def read_run_records(out: Path, episode_ids: list[str], command: str) -> list[dict[str, Any]]:

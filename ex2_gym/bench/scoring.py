@@ -232,31 +232,6 @@ def _check_replay_folder(out: Path, run_meta: dict[str, Any]) -> None:
         raise UsageError(f"{out} holds the replay of another submission; pass another --out")
 
 
-def _replayed(out: Path, episodes: list[Any], run: dict[str, Any], replay: Any,
-              captioned: bool) -> tuple[int, list[Any]]:
-    """How many of ``episodes`` are replayed in ``out`` already (each the replay of this
-    submission: its actions and captions), and the ones still to replay."""
-    from ex2_gym.bench.records import EpisodeRecordError, matches_episode, read_record, record_path
-
-    done, todo = 0, []
-    for ep in episodes:
-        path = record_path(out, ep.id)
-        if not path.exists():
-            todo.append(ep)
-            continue
-        try:
-            rec = read_record(path)
-        except EpisodeRecordError as exc:
-            raise UsageError(str(exc)) from None
-        why = matches_episode(rec, ep, run)
-        texts = [d.get("text") for d in rec.get("decisions", [])] if captioned else []
-        if why or rec["actions"] != replay.actions[ep.id] or texts != replay.captions[ep.id]:
-            raise UsageError(f"{path}: not the replay of this submission ({why or 'other actions or captions'}); "
-                             "pass another --out")
-        done += 1
-    return done, todo
-
-
 def _verified(row: dict[str, Any], doc: dict[str, Any], results: dict[str, Any], against: Path, where: str) -> bool:
     """Print whether the replay re-verifies the board row (:func:`row_disagreement`)."""
     problem = row_disagreement(row, doc, results)
@@ -293,7 +268,7 @@ def _score(args: argparse.Namespace) -> int:
     """Replay the submission, compare its claims, score it and write the replay's outputs."""
     from ex2_gym.bench.arguments import output_folder_problem
     from ex2_gym.bench.html import write_run_report
-    from ex2_gym.bench.records import EpisodeRecordError, read_run_records
+    from ex2_gym.bench.records import EpisodeRecordError, read_run_records, split_recorded
     from ex2_gym.bench.report import run_markdown, score_records, trajectory_figure
     from ex2_gym.bench.run import EpisodeFailedError, Replay, RunSpec, run_episodes
     from ex2_gym.bench.submission import content_sha256, describe_disagreement, first_disagreement
@@ -325,9 +300,17 @@ def _score(args: argparse.Namespace) -> int:
     if problem:
         raise UsageError(problem)
     _check_replay_folder(out, {"submission_sha256": sha, "agent": agent, "episode_set": spec.episode_set})
-    done, todo = _replayed(out, episodes, {"steps": spec.steps, "episode_set": spec.episode_set,
-                                           "agent": {"spec": agent["spec"], "options": agent["options"]}},
-                           replay, bool(doc["captioner"]))
+    def other_replay(rec: dict[str, Any], ep: Any) -> str | None:
+        texts = [d.get("text") for d in rec.get("decisions", [])] if doc["captioner"] else []
+        same = rec["actions"] == replay.actions[ep.id] and texts == replay.captions[ep.id]
+        return None if same else "not the replay of this submission: other actions or captions"
+
+    try:
+        done, todo = split_recorded(out, episodes, {"steps": spec.steps, "episode_set": spec.episode_set,
+                                                   "agent": {"spec": agent["spec"], "options": agent["options"]}},
+                                    other_replay, fix="pass another --out")
+    except EpisodeRecordError as exc:
+        raise UsageError(str(exc)) from None
     if done:
         print(f"resuming: {done} of {len(episodes)} episodes already replayed in {out}", file=sys.stderr)
     if todo:
