@@ -14,3 +14,19 @@ def house():
     from ex2_gym.scenes import load_scene
 
     return load_scene("test/03")
+
+
+@pytest.fixture(scope="session")
+def oracle_mini_run(tmp_path_factory):
+    """The shipped mini set (4 episodes of 1,000 steps) run by the bump control with the oracle
+    captioner, as the README and getting-started run it, shared by the tests that read such a
+    run (never written to): its folder and what the command printed."""
+    from cli_run import run_cli
+
+    from ex2_gym.bench.cli import main
+
+    out = tmp_path_factory.mktemp("oracle-mini") / "mini"
+    res = run_cli(main, "--agent", "baselines.controls:bump", "--captioner", "baselines.captioners.oracle",
+                  "--split", "mini", "--out", str(out), "--batch", "4")
+    assert res.returncode == 0, res.stderr
+    return out, res

@@ -13,8 +13,6 @@ from pathlib import Path
 
 import pytest
 
-from ex2_gym.bench.cli import main as bench
-
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 DRIVER = shutil.which("chromedriver")
 REQUIRED = os.environ.get("EX2_GYM_BROWSER_TESTS") == "1"
@@ -77,12 +75,9 @@ def _column(driver, table: str, key: str) -> list[float | None]:
 
 
 @pytest.fixture(scope="module")
-def mini_run(tmp_path_factory):
-    """The shipped mini set (4 episodes) with the oracle captioner, as the README and getting-started run it."""
-    out = tmp_path_factory.mktemp("pages") / "mini"
-    assert bench(["--agent", "baselines.controls:bump", "--captioner", "baselines.captioners.oracle",
-                  "--split", "mini", "--out", str(out), "--batch", "4"]) == 0
-    return out
+def mini_run(oracle_mini_run):
+    """The shipped mini set (4 episodes) with the oracle captioner (``conftest.oracle_mini_run``)."""
+    return oracle_mini_run[0]
 
 
 def test_a_run_report_shows_results_json_sorts_and_draws(browser, mini_run):

@@ -116,7 +116,7 @@ def _bench(*args, cwd=None, env=None):
     return run_cli(main, *args, cwd=cwd, env=env)
 
 
-def test_oracle_run_gives_table_two_and_speech_records_that_rescore(tmp_path):
+def test_oracle_run_gives_table_two_and_speech_records_that_rescore(oracle_mini_run):
     from ex2_gym.bench.records import read_record
     from ex2_gym.metrics.captions import coverage
     from ex2_gym.metrics.language import WordVectors, extract_nouns
@@ -124,17 +124,13 @@ def test_oracle_run_gives_table_two_and_speech_records_that_rescore(tmp_path):
     from ex2_gym.metrics.speech import speech_of
     from ex2_gym.speaker import make_policy
 
-    path = _write_set(tmp_path, steps=200, houses=2)
-    out = tmp_path / "run"
-    res = _bench("--agent", "baselines.controls:bump", "--captioner", "baselines.captioners.oracle",
-                 "--split", str(path), "--out", str(out))
-    assert res.returncode == 0, res.stderr
+    out, res = oracle_mini_run
     assert "| captioner | speaker | Cov>1% |" in res.stdout and "| bump + oracle | object>1 |" in res.stdout
     results = json.loads((out / "results.json").read_text())
     assert results["name"] == "bump+oracle" and results["speech"]["oracle"] is True
     records = [read_record(p) for p in sorted((out / "records").glob("*.json"))]
     rec = records[0]
-    assert rec["version"] == 3 and [d["step"] for d in rec["decisions"]] == list(range(20, 201, 20))
+    assert rec["version"] == 3 and [d["step"] for d in rec["decisions"]] == list(range(20, 1001, 20))
     assert rec["captioner"]["resolution"] == [128, 128] and all(d["text"] for d in rec["decisions"])
     # re-applying a policy to the record gives exactly the speech the bench wrote
     policy = make_policy("object", 1)
@@ -153,7 +149,7 @@ def test_oracle_run_gives_table_two_and_speech_records_that_rescore(tmp_path):
         if cats:
             covs.append(coverage(nouns, cats, vectors))
     per_episode = json.loads((out / "results.json").read_text())["speech"]["columns"]["object>1"]
-    assert per_episode["loquacity"]["n"] == 2
+    assert per_episode["loquacity"]["n"] == 4
     from ex2_gym.metrics.captions import score_episodes
 
     (mine,) = score_episodes([written[rec["episode"]]])
