@@ -110,6 +110,10 @@ def import_factory(spec: str, flag: str, default: str, hint: str,
     name = attr or default
     factory: Callable[..., Any] | None = getattr(module, name, None)
     if not callable(factory):
+        if getattr(module, "__file__", None) is None and hasattr(module, "__path__"):  # a namespace package
+            raise error(f"{flag} {spec!r}: {module_name!r} is a folder, not a module; pass the module's file "
+                        f"({flag} {module_name.replace('.', '/')}/NAME.py) or its dotted name "
+                        f"({flag} {module_name}.NAME)")
         raise error(f"{flag} {spec!r}: module {module_name!r} has no callable {name!r}; {hint}")
     return factory
 

@@ -601,3 +601,14 @@ def test_a_resumed_record_of_another_captioner_is_refused_even_without_run_json(
     assert stop.value.code == 2 and "its captioner is {'spec': 'baselines.captioners.oracle', 'options': {}}" in err
     assert next((tmp_path / "run" / "records").glob("*.json")).read_bytes() == record
     assert (tmp_path / "run" / "results.json").read_bytes() == results  # one row never mixes two captioners
+
+
+def test_a_folder_given_as_agent_says_it_is_a_folder(tmp_path, capsys):
+    from cli_run import run_cli
+
+    from ex2_gym.bench.cli import main as bench
+
+    (tmp_path / "agents").mkdir()
+    res = run_cli(bench, "--agent", "agents", "--split", "mini", "--out", str(tmp_path / "run"), cwd=tmp_path)
+    assert res.returncode == 2
+    assert "'agents' is a folder, not a module; pass the module's file (--agent agents/NAME.py)" in res.stderr
