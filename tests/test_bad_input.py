@@ -463,16 +463,19 @@ def _clis():
             "ex2-train --export": (train, ["--agent", "ex2", "--export", "{out}", "--out", "{run}"])}
 
 
-@pytest.mark.parametrize("where", ["a folder", "under a file", "a name of 300 characters"])
-@pytest.mark.parametrize("command", ["ex2-bench --out", "ex2-scene episodes -o", "ex2-scene preview -o",
+_FOLDER_OUTPUTS = ("ex2-bench --out", "ex2-scene preview -o", "ex2-preview -o")  # a folder is what they take
+
+
+@pytest.mark.parametrize(("command", "where"), [
+    (command, where) for command in ("ex2-bench --out", "ex2-scene episodes -o", "ex2-scene preview -o",
                                      "ex2-preview -o", "ex2-score-captions -o", "ex2-captions export -o",
-                                     "ex2-train --export"])
+                                     "ex2-train --export")
+    for where in ("a folder", "under a file", "a name of 300 characters")
+    if not (where == "a folder" and command in _FOLDER_OUTPUTS)])
 def test_an_output_that_cannot_be_written_is_one_line_before_any_work(tmp_path, command, where):
     from cli_run import run_cli
 
     main, argv = _clis()[command]
-    if where == "a folder" and command in ("ex2-bench --out", "ex2-scene preview -o", "ex2-preview -o"):
-        pytest.skip("this output is a folder, or may be one")
     (tmp_path / "a-file").write_text("mine")
     (tmp_path / "a-folder").mkdir()
     records = tmp_path / "speech.json"
