@@ -5,7 +5,7 @@ writes into the checkout (the installed library never does).
     python benchmark/publish.py bench-runs/random-test-216.ex2sub bench-runs/score-random-test-216
 
 The replay folder must be ``ex2-bench score``'s replay of that very file (its ``results.json``
-records the file's SHA-256). Then ``ex2_gym.bench.report.publish`` copies the results into
+records the file's SHA-256). Then ``ex2_gym.evaluation.report.publish`` copies the results into
 ``benchmark/results/``, the claims-free submission into ``benchmark/submissions/`` and the replay's
 ``report.html`` into ``docs/board/reports/``, and regenerates ``leaderboard.md`` and
 ``docs/board/index.html``; only complete replays of a shipped set are published, never over a
@@ -22,9 +22,9 @@ CHECKOUT = Path(__file__).resolve().parents[1]
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ex2_gym.bench.episodes import EpisodeSetError, load_episode_set
-    from ex2_gym.bench.report import PublishRefusedError, publish
-    from ex2_gym.bench.submission import Submission, SubmissionError, check_header, read_submission
+    from ex2_gym.evaluation.episodes import EpisodeSetError, load_episode_set
+    from ex2_gym.evaluation.report import PublishRefusedError, publish
+    from ex2_gym.evaluation.submission import Submission, SubmissionError, check_header, read_submission
     from ex2_gym.schema import parse_json, validate
 
     parser = argparse.ArgumentParser(prog="benchmark/publish.py", description=__doc__.split("\n\n")[0])

@@ -1,4 +1,4 @@
-"""Rewrite the shipped episode sets (``ex2_gym/bench/sets/``) from the checkout: a tool of the
+"""Rewrite the shipped episode sets (``ex2_gym/evaluation/sets/``) from the checkout: a tool of the
 repository, which writes into the checkout's package folder (the installed library never does).
 
     python benchmark/shipped_sets.py
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 
-from ex2_gym.bench.episodes import (
+from ex2_gym.evaluation.episodes import (
     DERIVED_SETS,
     SETS_DIR,
     STANDARD_SETS,

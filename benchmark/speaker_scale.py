@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ex2_gym.bench.records import read_record
+from ex2_gym.evaluation.records import read_record
 from ex2_gym.speaker import calibrate, write_scale
 
 

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from ex2_gym.bench.cli import round_robin
-from ex2_gym.bench.episodes import load_episode_set
-from ex2_gym.bench.run import RunSpec, run_episodes
+from ex2_gym.evaluation.cli import round_robin
+from ex2_gym.evaluation.episodes import load_episode_set
+from ex2_gym.evaluation.run import RunSpec, run_episodes
 
 N_EPISODES = 16
 _counter = itertools.count()
@@ -83,14 +83,15 @@ def test_bench_short_run_start_up(benchmark, tmp_path, workers):
     one worker runs in-process since issue 31, two in spawned worker processes."""
     import json
 
-    from ex2_gym.bench.episodes import draw_episode_set
+    from ex2_gym.evaluation.episodes import draw_episode_set
 
     split = tmp_path / "short.json"
     split.write_text(json.dumps(draw_episode_set("short", "val", per_house=1, houses=1, seed=0, steps=40)))
     runs = itertools.count()
 
     def run() -> None:
-        _fresh_process("import sys; from ex2_gym.bench.cli import main; sys.exit(main(['--agent', 'baselines.random', "
+        _fresh_process("import sys; from ex2_gym.evaluation.cli import main; "
+                       "sys.exit(main(['--agent', 'baselines.random', "
                        f"'--split', '{split}', '--workers', '{workers}', '--out', '{tmp_path}/run{next(runs)}']))")
 
     benchmark.pedantic(run, rounds=3, warmup_rounds=1)

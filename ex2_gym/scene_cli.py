@@ -179,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _episodes(args: argparse.Namespace, fail: Any) -> int:
-    from ex2_gym.bench.episodes import draw_scene_episodes
+    from ex2_gym.evaluation.episodes import draw_scene_episodes
     from ex2_gym.scenes import resolve_scene_names
 
     if args.per_scene < 1 or args.steps < 1:
@@ -189,7 +189,7 @@ def _episodes(args: argparse.Namespace, fail: Any) -> int:
         return fail(problem)
     if args.out.exists():
         return fail(f"{args.out} exists; an episode set is never overwritten (pass another -o)")
-    from ex2_gym.bench.episodes import SET_NAME
+    from ex2_gym.evaluation.episodes import SET_NAME
 
     set_name = args.name or args.out.stem
     if not SET_NAME.fullmatch(set_name):
@@ -204,7 +204,7 @@ def _episodes(args: argparse.Namespace, fail: Any) -> int:
     tmp.replace(args.out)
     where = ""
     if doc.get("scene_paths") == "relative":
-        from ex2_gym.bench.episodes import split_index
+        from ex2_gym.evaluation.episodes import split_index
 
         root = args.scene_root or os.path.commonpath([os.path.dirname(os.path.abspath(split_index(n)[0]))
                                                       for n in names])

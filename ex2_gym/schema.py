@@ -1,8 +1,8 @@
 """One validation layer for every file format ex2-gym reads (pydantic v2).
 
 Each reader declares its document as a :class:`Document` model beside the code that reads it
-(an episode set in ``bench/episodes.py``, an episode record in ``bench/records.py``, a
-submission in ``bench/submission.py``, speech records in ``metrics/records.py``, checkpoint
+(an episode set in ``evaluation/episodes.py``, an episode record in ``evaluation/records.py``, a
+submission in ``evaluation/submission.py``, speech records in ``metrics/speech_records.py``, checkpoint
 manifests in ``baselines``) and checks a parsed document with :func:`validate`. The models are
 strict: an integer field refuses ``1.7``, ``"40"`` and ``true``; numbers are finite; ranges and
 lengths are part of the field types below. An error is one line that names the file, the path

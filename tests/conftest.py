@@ -23,7 +23,7 @@ def oracle_mini_run(tmp_path_factory):
     run (never written to): its folder and what the command printed."""
     from cli_run import run_cli
 
-    from ex2_gym.bench.cli import main
+    from ex2_gym.evaluation.cli import main
 
     out = tmp_path_factory.mktemp("oracle-mini") / "mini"
     res = run_cli(main, "--agent", "baselines.controls:bump", "--captioner", "baselines.captioners.oracle",

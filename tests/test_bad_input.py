@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ex2_gym.bench.episodes import EpisodeSetError, check_episode_set, finish_set, load_episode_set
+from ex2_gym.evaluation.episodes import EpisodeSetError, check_episode_set, finish_set, load_episode_set
 
 
 def _set_with(edit):
@@ -42,7 +42,7 @@ def test_episode_set_fields_are_strictly_typed(tmp_path, edit, message):
 
 
 def test_an_output_never_replaces_an_input(tmp_path, capsys):
-    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.evaluation.cli import main as bench
     from ex2_gym.metrics.cli import main as score_captions
 
     mine = tmp_path / "mine"  # the user's own folder, not a run
@@ -67,7 +67,7 @@ def test_an_output_never_replaces_an_input(tmp_path, capsys):
 
 
 def test_an_agent_that_never_returns_ends_the_run_with_a_message(tmp_path, monkeypatch, capsys):
-    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.evaluation.cli import main as bench
 
     (tmp_path / "stuck_agent.py").write_text(
         "import time\n\nclass A:\n    def reset(self, seed):\n        self.t = 0\n"
@@ -90,7 +90,7 @@ def test_a_run_stopped_and_continued_mid_step_goes_on_but_a_stuck_step_still_tim
     import subprocess
     import time
 
-    from ex2_gym.bench.run import StepAlarm, StepTimeoutError
+    from ex2_gym.evaluation.run import StepAlarm, StepTimeoutError
 
     with StepAlarm(0.5) as alarm:
         with alarm.limit("agent 'slow''s act()"):
@@ -104,7 +104,7 @@ def test_a_run_stopped_and_continued_mid_step_goes_on_but_a_stuck_step_still_tim
 
 
 def test_a_ray_address_where_nothing_listens_is_a_clear_error(tmp_path, capsys):
-    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.evaluation.cli import main as bench
 
     with pytest.raises(SystemExit) as stop:
         bench(["--agent", "baselines.random", "--split", "mini", "--backend", "ray", "--ray-address", "127.0.0.1:1",
@@ -116,10 +116,10 @@ def test_a_ray_address_where_nothing_listens_is_a_clear_error(tmp_path, capsys):
 def test_deep_json_corrupt_gzip_and_bad_unicode_are_the_projects_own_errors(tmp_path):
     import gzip
 
-    from ex2_gym.bench.records import EpisodeRecordError, read_record
-    from ex2_gym.bench.submission import SubmissionError, read_submission
     from ex2_gym.captioning import CaptionerError, check_captions
-    from ex2_gym.metrics.records import RecordError, load_speech_records
+    from ex2_gym.evaluation.records import EpisodeRecordError, read_record
+    from ex2_gym.evaluation.submission import SubmissionError, read_submission
+    from ex2_gym.metrics.speech_records import RecordError, load_speech_records
 
     deep = tmp_path / "deep.json"
     deep.write_text("[" * 100_000 + "]" * 100_000)
@@ -140,8 +140,8 @@ def test_deep_json_corrupt_gzip_and_bad_unicode_are_the_projects_own_errors(tmp_
 @pytest.fixture(scope="module")
 def one_record(tmp_path_factory):
     """A real 40-step record of the random agent."""
-    from ex2_gym.bench.cli import main as bench
-    from ex2_gym.bench.episodes import draw_episode_set
+    from ex2_gym.evaluation.cli import main as bench
+    from ex2_gym.evaluation.episodes import draw_episode_set
 
     root = tmp_path_factory.mktemp("rec")
     (root / "set.json").write_text(json.dumps(draw_episode_set("r", "val", per_house=1, houses=1, seed=2, steps=40)))
@@ -167,7 +167,7 @@ def one_record(tmp_path_factory):
      "decisions[0].category_fractions add up to 1.800"),
 ])
 def test_a_record_edited_by_hand_is_refused_on_resume(tmp_path, one_record, edit, message):
-    from ex2_gym.bench.records import EpisodeRecordError, read_record
+    from ex2_gym.evaluation.records import EpisodeRecordError, read_record
 
     rec = json.loads(one_record.read_text())
     edit(rec)
@@ -180,7 +180,7 @@ def test_a_record_edited_by_hand_is_refused_on_resume(tmp_path, one_record, edit
 
 
 def test_a_worker_that_dies_is_reported_with_how_it_ended(tmp_path, monkeypatch, capsys):
-    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.evaluation.cli import main as bench
 
     (tmp_path / "dying_agent.py").write_text(
         "import os\n\nclass A:\n    def reset(self, seed):\n        self.t = 0\n"
@@ -211,7 +211,7 @@ def test_ex2_train_refuses_numbers_out_of_range(args, message, capsys):
 
 
 def test_a_set_is_never_written_under_a_name_its_readers_refuse(tmp_path, capsys):
-    from ex2_gym.bench.episodes import draw_episode_set
+    from ex2_gym.evaluation.episodes import draw_episode_set
     from ex2_gym.scene_cli import main as scene
 
     assert scene(["episodes", "test/00", "--name", "../../x", "-o", str(tmp_path / "x.json")]) == 2
@@ -222,7 +222,7 @@ def test_a_set_is_never_written_under_a_name_its_readers_refuse(tmp_path, capsys
 
 
 def test_a_malformed_set_or_submission_names_what_is_wrong(tmp_path, capsys):
-    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.evaluation.cli import main as bench
 
     doc, _ = load_episode_set("mini")
     for value, message in ((None, "field 'episodes' is missing"), ({"a": 1}, "field 'episodes' is an object")):
@@ -256,7 +256,7 @@ def test_env_arguments_of_the_wrong_type_say_what_is_expected():
 
 
 def test_a_folder_where_a_file_is_expected_says_so(tmp_path, capsys):
-    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.evaluation.cli import main as bench
 
     folder = tmp_path / "stuff"
     folder.mkdir()
@@ -287,7 +287,7 @@ def test_a_scene_too_large_for_a_navigable_map_is_refused_before_allocating(tmp_
     ('{"name": "x", "track": "gold"}', "field 'track' is 'gold'; expected 'standard' or 'privileged'"),
 ])
 def test_submit_names_a_corrupt_results_file(tmp_path, one_record, capsys, content, message):
-    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.evaluation.cli import main as bench
 
     run = one_record.parent.parent
     (tmp_path / "run").mkdir()
@@ -386,9 +386,9 @@ def _mutated(data, doc):
 @pytest.fixture(scope="module")
 def documents(one_record):
     """One valid document of each format, and how to read each (with its own error class)."""
-    from ex2_gym.bench.records import EpisodeRecordError, read_record
-    from ex2_gym.bench.submission import SubmissionError, check_submission, pack
-    from ex2_gym.metrics.records import RecordError, parse_speech_records
+    from ex2_gym.evaluation.records import EpisodeRecordError, read_record
+    from ex2_gym.evaluation.submission import SubmissionError, check_submission, pack
+    from ex2_gym.metrics.speech_records import RecordError, parse_speech_records
 
     record = json.loads(one_record.read_text())
     set_doc = json.loads((one_record.parent.parent.parent / "set.json").read_text())
@@ -431,9 +431,9 @@ def test_fuzzed_documents_give_only_the_readers_own_errors(documents, kind, data
 @settings(max_examples=60, deadline=None)
 @given(raw=st.binary(max_size=64) | JSON_VALUES.map(lambda v: json.dumps(v).encode()))
 def test_any_bytes_give_only_the_readers_own_errors(raw):
-    from ex2_gym.bench.records import EpisodeRecordError, read_record
-    from ex2_gym.bench.submission import SubmissionError, read_submission
-    from ex2_gym.metrics.records import RecordError, load_speech_records
+    from ex2_gym.evaluation.records import EpisodeRecordError, read_record
+    from ex2_gym.evaluation.submission import SubmissionError, read_submission
+    from ex2_gym.metrics.speech_records import RecordError, load_speech_records
 
     path = Path(tempfile.mkdtemp()) / "file.json"
     path.write_bytes(raw)
@@ -448,7 +448,7 @@ def test_any_bytes_give_only_the_readers_own_errors(raw):
 def _clis():
     from baselines.captioners.cli import main as captions
     from baselines.train import main as train
-    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.evaluation.cli import main as bench
     from ex2_gym.metrics.cli import main as score_captions
     from ex2_gym.preview import main as preview
     from ex2_gym.scene_cli import main as scene
@@ -493,7 +493,7 @@ def test_an_output_that_cannot_be_written_is_one_line_before_any_work(tmp_path, 
 
 
 def test_run_files_in_the_way_are_named_before_any_episode(tmp_path, capsys):
-    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.evaluation.cli import main as bench
 
     (tmp_path / "run" / "records").mkdir(parents=True)
     (tmp_path / "run" / "results.json").mkdir()
@@ -560,8 +560,8 @@ def test_ex2_train_resuming_from_a_damaged_checkpoint_names_it_and_runs_no_code(
 
 
 def test_records_deleted_mid_run_are_named_and_a_rerun_records_them_again(tmp_path, monkeypatch, capsys):
-    from ex2_gym.bench.cli import main as bench
-    from ex2_gym.bench.episodes import draw_episode_set
+    from ex2_gym.evaluation.cli import main as bench
+    from ex2_gym.evaluation.episodes import draw_episode_set
 
     (tmp_path / "set.json").write_text(json.dumps(draw_episode_set("two", "val", per_house=2, houses=1, seed=3,
                                                                    steps=30)))
@@ -587,8 +587,8 @@ def test_records_deleted_mid_run_are_named_and_a_rerun_records_them_again(tmp_pa
 
 
 def test_a_resumed_record_of_another_captioner_is_refused_even_without_run_json(tmp_path, capsys):
-    from ex2_gym.bench.cli import main as bench
-    from ex2_gym.bench.episodes import draw_episode_set
+    from ex2_gym.evaluation.cli import main as bench
+    from ex2_gym.evaluation.episodes import draw_episode_set
 
     (tmp_path / "set.json").write_text(json.dumps(draw_episode_set("two", "val", per_house=2, houses=1, seed=3,
                                                                    steps=40)))
@@ -609,7 +609,7 @@ def test_a_resumed_record_of_another_captioner_is_refused_even_without_run_json(
 def test_a_folder_given_as_agent_says_it_is_a_folder(tmp_path, capsys):
     from cli_run import run_cli
 
-    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.evaluation.cli import main as bench
 
     (tmp_path / "agents").mkdir()
     res = run_cli(bench, "--agent", "agents", "--split", "mini", "--out", str(tmp_path / "run"), cwd=tmp_path)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ex2_gym.agents import AgentLoadError, load_agent
-from ex2_gym.bench.episodes import SETS_DIR, EpisodeSetError, load_episode_set
+from ex2_gym.evaluation.episodes import SETS_DIR, EpisodeSetError, load_episode_set
 from ex2_gym.metrics.surprisal import ReferenceModelError, ReferenceSurprisal, navigation_score
 
 
@@ -40,7 +40,7 @@ def _bench(*args, cwd=None):
     """``ex2-bench`` through its ``main(argv)`` in this process (``tests/cli_run.py``)."""
     from cli_run import run_cli
 
-    from ex2_gym.bench.cli import main
+    from ex2_gym.evaluation.cli import main
 
     return run_cli(main, *args, cwd=cwd)
 
@@ -48,7 +48,7 @@ def _bench(*args, cwd=None):
 def test_records_do_not_depend_on_batch_size_or_workers(tmp_path):
     """A batched agent (the eX² policy) and a per-episode one (bump): the same record bytes
     with --batch 1, --batch 3 and --batch 2 over 2 workers."""
-    from ex2_gym.bench.episodes import draw_episode_set
+    from ex2_gym.evaluation.episodes import draw_episode_set
 
     path = tmp_path / "set.json"
     doc = draw_episode_set("bt", "val", per_house=3, houses=2, seed=11, steps=40)
@@ -91,7 +91,7 @@ def test_bench_bad_agent_is_a_clear_message(tmp_path):
 
 
 def test_names_that_would_leave_the_output_folder_are_refused(tmp_path):
-    from ex2_gym.bench.records import record_path
+    from ex2_gym.evaluation.records import record_path
 
     doc = json.loads((SETS_DIR / "mini.json").read_text())
     for bad, message in (({"name": "x/../../../../tmp/elsewhere"}, "field 'name'"),
@@ -118,7 +118,7 @@ def test_a_failing_episode_stops_the_run_with_one_message(tmp_path):
         "        if self.t == 5:\n            raise RuntimeError('sensor unplugged')\n        return 0\n"
         "def make_agent():\n    return A()\n")
     env = {**__import__("os").environ, "PYTHONPATH": str(tmp_path)}
-    res = subprocess.run([sys.executable, "-m", "ex2_gym.bench.cli", "--agent", "boom_agent", "--split", "mini",
+    res = subprocess.run([sys.executable, "-m", "ex2_gym.evaluation.cli", "--agent", "boom_agent", "--split", "mini",
                           "--out", str(tmp_path / "run"), "--batch", "1"], capture_output=True, text=True,
                          cwd=tmp_path, env=env, timeout=600)
     assert res.returncode == 2
@@ -129,7 +129,7 @@ def test_a_failing_episode_stops_the_run_with_one_message(tmp_path):
 def _console_bench(*args, cwd):
     """``ex2-bench`` as its console script runs it: the current folder is not on ``sys.path``
     (``python -m`` would put it there)."""
-    code = "import sys; sys.path.remove(''); from ex2_gym.bench.cli import main; sys.exit(main())"
+    code = "import sys; sys.path.remove(''); from ex2_gym.evaluation.cli import main; sys.exit(main())"
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, cwd=cwd, timeout=600)
 
 
@@ -143,7 +143,7 @@ def test_an_agent_in_the_current_folder_or_given_as_a_file_loads(tmp_path):
         "from helper import PERIOD\n\n\nclass Agent:\n    def reset(self, seed):\n        self.t = 0\n\n"
         "    def act(self, observation, info):\n        self.t += 1\n        return 0 if self.t % PERIOD else 1\n\n\n"
         "def make_agent():\n    return Agent()\n")
-    from ex2_gym.bench.episodes import draw_episode_set
+    from ex2_gym.evaluation.episodes import draw_episode_set
 
     short = tmp_path / "short.json"  # two 40-step episodes: what is tested is how the agent is found
     short.write_text(json.dumps(draw_episode_set("short", "test", per_house=1, houses=2, seed=5, steps=40)))
@@ -186,7 +186,7 @@ def test_no_worker_outlives_a_killed_bench(tmp_path):
     import signal
     import time
 
-    proc = subprocess.Popen([sys.executable, "-m", "ex2_gym.bench.cli", "--agent", "baselines.random", "--split",
+    proc = subprocess.Popen([sys.executable, "-m", "ex2_gym.evaluation.cli", "--agent", "baselines.random", "--split",
                              "mini", "--workers", "2", "--batch", "1", "--out", str(tmp_path / "run")],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
@@ -212,8 +212,8 @@ def test_no_worker_outlives_a_killed_bench(tmp_path):
 
 
 def test_leaderboard_takes_only_complete_runs_of_shipped_sets(tmp_path):
-    from ex2_gym.bench import report
-    from ex2_gym.bench.episodes import load_episode_set
+    from ex2_gym.evaluation import report
+    from ex2_gym.evaluation.episodes import load_episode_set
 
     results_dir, board = tmp_path / "benchmark" / "results", tmp_path / "leaderboard.md"
     results_dir.mkdir(parents=True)
@@ -241,7 +241,7 @@ def test_leaderboard_takes_only_complete_runs_of_shipped_sets(tmp_path):
 
 
 def test_bad_cli_inputs_are_one_line_errors(tmp_path, monkeypatch, capsys):
-    from ex2_gym.bench.cli import main as bench
+    from ex2_gym.evaluation.cli import main as bench
     from ex2_gym.metrics.cli import main as score_captions
     from ex2_gym.preview import main as preview
 
@@ -294,7 +294,7 @@ def test_bad_cli_inputs_are_one_line_errors(tmp_path, monkeypatch, capsys):
 
 def test_a_runaway_caption_is_refused():
     from ex2_gym.captioning import CaptionerError, check_captions
-    from ex2_gym.metrics.records import RecordError, parse_speech_records
+    from ex2_gym.metrics.speech_records import RecordError, parse_speech_records
 
     with pytest.raises(CaptionerError, match="a caption of 1,000,000 characters"):
         check_captions("cap", ["x" * 1_000_000], 1, "step 20 of e")
@@ -312,7 +312,7 @@ def test_the_ray_backend_writes_the_same_records_and_resumes(tmp_path):
 
     import ray  # noqa: F401  (fails loudly if the dev extra is not installed)
 
-    from ex2_gym.bench.episodes import draw_episode_set
+    from ex2_gym.evaluation.episodes import draw_episode_set
 
     split = tmp_path / "set.json"
     split.write_text(json.dumps(draw_episode_set("rayset", "val", per_house=2, houses=2, seed=9, steps=40)))

@@ -18,7 +18,7 @@ from ex2_gym.metrics.captions import (
     summarise,
 )
 from ex2_gym.metrics.language import WordVectors, extract_nouns
-from ex2_gym.metrics.records import RecordError, dump_speech_records, parse_speech_records
+from ex2_gym.metrics.speech_records import RecordError, dump_speech_records, parse_speech_records
 
 
 @pytest.fixture(scope="module")

@@ -78,7 +78,7 @@ def test_agents_see_only_the_non_privileged_info():
 
 
 def _episodes(tmp_path, name, houses, seed, steps):
-    from ex2_gym.bench.episodes import draw_episode_set, load_episode_set
+    from ex2_gym.evaluation.episodes import draw_episode_set, load_episode_set
 
     path = tmp_path / f"{name}.json"
     path.write_text(json.dumps(draw_episode_set(name, "val", per_house=1, houses=houses, seed=seed, steps=steps)))
@@ -87,8 +87,8 @@ def _episodes(tmp_path, name, houses, seed, steps):
 
 def _records(spec, episodes, steps, out):
     """Run ``spec`` on ``episodes`` in this process, as an ex2-bench worker does; the records."""
-    from ex2_gym.bench import run as bench_run
-    from ex2_gym.bench.records import read_record, record_path
+    from ex2_gym.evaluation import run as bench_run
+    from ex2_gym.evaluation.records import read_record, record_path
 
     bench_run._init_worker(bench_run.RunSpec(spec, steps=steps))
     for ep in episodes:
@@ -100,7 +100,7 @@ def _records(spec, episodes, steps, out):
 def test_control_agents_keep_their_order_on_area_and_exploration_surprisal(tmp_path):
     """bump > random > spin > alternate, on area seen and on exploration surprisal (and on the
     results-v2 novel-view surprisal)."""
-    from ex2_gym.bench.report import score_records
+    from ex2_gym.evaluation.report import score_records
 
     episodes = _episodes(tmp_path, "controls", houses=6, seed=7, steps=400)
     order = ["baselines.controls:bump", "baselines.random", "baselines.controls:spin",
@@ -116,7 +116,7 @@ def test_circling_in_one_spot_wins_novel_poses_but_not_exploration_surprisal(tmp
     """The circle control enters a new pose bin at almost every step and stays within 2 m: it
     beats random on novel-view surprisal (the results-v2 column it games) and ranks below it on
     area seen and on exploration surprisal, in full 1,000-step episodes as the board runs them."""
-    from ex2_gym.bench.report import score_records
+    from ex2_gym.evaluation.report import score_records
 
     episodes = _episodes(tmp_path, "circling", houses=6, seed=11, steps=1000)
     summary = {a: score_records(a, _records(a, episodes, 1000, tmp_path / a))["summary"]
@@ -165,7 +165,7 @@ def test_a_privileged_agent_runs_in_its_own_track(tmp_path):
             return Peek()
     """))
     _episodes(tmp_path, "tiny", houses=1, seed=1, steps=40)
-    res = subprocess.run([sys.executable, "-m", "ex2_gym.bench.cli", "--agent", "peek_agent", "--split",
+    res = subprocess.run([sys.executable, "-m", "ex2_gym.evaluation.cli", "--agent", "peek_agent", "--split",
                           str(tmp_path / "tiny.json"), "--out", str(tmp_path / "run")],
                          capture_output=True, text=True, cwd=tmp_path, timeout=600,
                          env={**__import__("os").environ, "PYTHONPATH": str(tmp_path)})
@@ -175,7 +175,7 @@ def test_a_privileged_agent_runs_in_its_own_track(tmp_path):
     assert results["version"] == 3
     assert set(results["spearman"]) == {"surprisal", "novel_surprisal", "explore_surprisal"}
 
-    from ex2_gym.bench.report import write_leaderboard
+    from ex2_gym.evaluation.report import write_leaderboard
 
     std = json.loads(json.dumps(results)) | {"track": "standard", "name": "plain"}
     (tmp_path / "results").mkdir()
@@ -188,7 +188,7 @@ def test_a_privileged_agent_runs_in_its_own_track(tmp_path):
 
 
 def test_the_board_says_which_runs_see_more_or_less_than_random(tmp_path):
-    from ex2_gym.bench.report import against_random
+    from ex2_gym.evaluation.report import against_random
 
     def run(name: str, spec: str, mean: float, ci: float) -> dict:
         return {"name": name, "agent": {"spec": spec, "options": {}},
@@ -204,7 +204,7 @@ def test_the_board_says_which_runs_see_more_or_less_than_random(tmp_path):
 
 
 def test_how_a_run_moved_counts_forward_steps_reversals_and_collisions():
-    from ex2_gym.bench.report import motion_line
+    from ex2_gym.evaluation.report import motion_line
     from ex2_gym.metrics.navigation import motion
 
     dither = {"actions": "0012121100", "collisions": 2}
@@ -217,7 +217,7 @@ def test_how_a_run_moved_counts_forward_steps_reversals_and_collisions():
 
 
 def test_runs_compare_episode_by_episode(tmp_path, capsys):
-    from ex2_gym.bench.compare import CompareError, main, paired_difference
+    from ex2_gym.evaluation.compare import CompareError, main, paired_difference
 
     def results(name: str, areas: list[float], version: int = 3) -> dict:
         per = [{"episode": f"e{k}", "area": a, "objects": None, "explore_surprisal": a / 10, "surprisal": 1.0}

@@ -80,9 +80,9 @@ def test_it_explores_more_than_random_and_is_deterministic(tmp_path):
     each, and the same seed gives the same actions."""
     import json
 
-    from ex2_gym.bench import run as bench_run
-    from ex2_gym.bench.episodes import draw_episode_set, load_episode_set
-    from ex2_gym.bench.records import read_record, record_path
+    from ex2_gym.evaluation import run as bench_run
+    from ex2_gym.evaluation.episodes import draw_episode_set, load_episode_set
+    from ex2_gym.evaluation.records import read_record, record_path
 
     path = tmp_path / "two.json"
     path.write_text(json.dumps(draw_episode_set("two", "val", per_house=1, houses=2, seed=4, steps=1000)))

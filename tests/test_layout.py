@@ -10,7 +10,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "ex2_gym"
 
 
 def _unit(module: str) -> str:
-    """``ex2_gym.bench.run`` -> ``ex2_gym.bench``: a subpackage or a top-level module."""
+    """``ex2_gym.evaluation.run`` -> ``ex2_gym.evaluation``: a subpackage or a top-level module."""
     return ".".join(module.split(".")[:2])
 
 

@@ -378,7 +378,7 @@ def test_episode_sets_on_dataset_scenes_run_in_ex2_bench(tmp_path):
     import subprocess
     import sys
 
-    from ex2_gym.bench.episodes import load_episode_set
+    from ex2_gym.evaluation.episodes import load_episode_set
     from ex2_gym.scene_cli import main
 
     data = tmp_path / "data"
@@ -397,7 +397,7 @@ def test_episode_sets_on_dataset_scenes_run_in_ex2_bench(tmp_path):
     shutil.copytree(data, moved)  # the same scenes on "another machine"
 
     def bench(*extra, env=None):
-        return subprocess.run([sys.executable, "-m", "ex2_gym.bench.cli", "--agent", "baselines.random", "--split",
+        return subprocess.run([sys.executable, "-m", "ex2_gym.evaluation.cli", "--agent", "baselines.random", "--split",
                                str(out), *extra], capture_output=True, text=True, timeout=600, env=env,
                               cwd=Path(__file__).resolve().parents[1])
 

@@ -116,7 +116,7 @@ def test_a_run_report_shows_results_json_sorts_and_draws(browser, mini_run):
 def test_the_leaderboard_page_lists_every_row_filters_and_sorts(browser, tmp_path):
     from selenium.webdriver.support.ui import Select
 
-    from ex2_gym.bench.html import write_board_page
+    from ex2_gym.evaluation.html import write_board_page
 
     results_dir = tmp_path / "results"  # the board's rows and one privileged row on another set
     shutil.copytree(Path(__file__).resolve().parents[1] / "benchmark" / "results", results_dir)

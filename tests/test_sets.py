@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from ex2_gym.bench.episodes import SETS_DIR, EpisodeSetError, load_episode_set
+from ex2_gym.evaluation.episodes import SETS_DIR, EpisodeSetError, load_episode_set
 
 
 def test_standard_episode_sets_have_the_papers_counts_and_checksums():
@@ -18,7 +18,7 @@ def test_standard_episode_sets_have_the_papers_counts_and_checksums():
 
 
 def test_an_edited_episode_set_is_refused(tmp_path):
-    from ex2_gym.bench.episodes import SETS_DIR
+    from ex2_gym.evaluation.episodes import SETS_DIR
 
     doc = json.loads((SETS_DIR / "mini.json").read_text())
     doc["episodes"][0]["start"][0] += 0.5
@@ -41,7 +41,7 @@ def test_the_set_checksum_covers_every_field_that_changes_results(tmp_path):
 
 
 def test_episode_subsets_are_spread_over_houses():
-    from ex2_gym.bench.cli import round_robin
+    from ex2_gym.evaluation.cli import round_robin
 
     _, episodes = load_episode_set("test")
     first = round_robin(episodes)[:36]

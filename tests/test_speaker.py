@@ -100,7 +100,7 @@ def test_precision_and_f1_in_the_episode_scores():
 
 
 def _write_set(tmp_path, steps=100, houses=1):
-    from ex2_gym.bench.episodes import draw_episode_set
+    from ex2_gym.evaluation.episodes import draw_episode_set
 
     path = tmp_path / "set.json"
     path.write_text(json.dumps(draw_episode_set("sp", "val", per_house=1, houses=houses, seed=5, steps=steps)))
@@ -111,17 +111,17 @@ def _bench(*args, cwd=None, env=None):
     """``ex2-bench`` through its ``main(argv)`` in this process (``tests/cli_run.py``)."""
     from cli_run import run_cli
 
-    from ex2_gym.bench.cli import main
+    from ex2_gym.evaluation.cli import main
 
     return run_cli(main, *args, cwd=cwd, env=env)
 
 
 def test_oracle_run_gives_table_two_and_speech_records_that_rescore(oracle_mini_run):
-    from ex2_gym.bench.records import read_record
+    from ex2_gym.evaluation.records import read_record
     from ex2_gym.metrics.captions import coverage
     from ex2_gym.metrics.language import WordVectors, extract_nouns
-    from ex2_gym.metrics.records import load_speech_records
     from ex2_gym.metrics.speech import speech_of
+    from ex2_gym.metrics.speech_records import load_speech_records
     from ex2_gym.speaker import make_policy
 
     out, res = oracle_mini_run
@@ -216,7 +216,7 @@ def test_bad_captioners_get_clear_errors(tmp_path):
 
 
 def test_a_captioners_provenance_reaches_its_records_results_and_the_board(tmp_path):
-    from ex2_gym.bench.report import write_leaderboard
+    from ex2_gym.evaluation.report import write_leaderboard
 
     (tmp_path / "made_caps.py").write_text(textwrap.dedent("""
         class Cap:
@@ -264,7 +264,7 @@ def test_a_captioners_provenance_reaches_its_records_results_and_the_board(tmp_p
 
 
 def test_navigation_only_records_still_read_and_refuse_table_two(tmp_path):
-    from ex2_gym.bench.records import read_record
+    from ex2_gym.evaluation.records import read_record
     from ex2_gym.metrics.speech import SpeechRecordError, check_captioned
 
     v1 = {"format": "ex2-episode-record", "version": 1, "episode": "a", "scene": "test/00", "start": [0, 0, 0],
@@ -283,7 +283,7 @@ def test_the_captions_figure_keeps_every_caption_clear_of_the_row_below(tmp_path
     its row's longest caption, so no caption's text overlaps a view or a title below it."""
     import matplotlib.pyplot as plt
 
-    from ex2_gym.bench.report import CAPTION_LINE, _caption_lines, captioned_views_figure
+    from ex2_gym.evaluation.report import CAPTION_LINE, _caption_lines, captioned_views_figure
     from ex2_gym.scenes import load_scene
     from ex2_gym.sim import Simulator
 

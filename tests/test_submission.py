@@ -8,15 +8,15 @@ import json
 
 import pytest
 
-from ex2_gym.bench.cli import main as bench
-from ex2_gym.bench.submission import read_submission
+from ex2_gym.evaluation.cli import main as bench
+from ex2_gym.evaluation.submission import read_submission
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """A small set (2 houses x 2 episodes, 60 steps), a random run and a captioned bump run on
     it, each packed into a submission."""
-    from ex2_gym.bench.episodes import draw_episode_set
+    from ex2_gym.evaluation.episodes import draw_episode_set
 
     root = tmp_path_factory.mktemp("sub")
     split = root / "set.json"
@@ -208,10 +208,10 @@ def test_submit_refuses_a_partial_run_unless_asked(runs, tmp_path, capsys):
 def test_shipped_sets_are_package_data():
     from importlib import resources
 
-    from ex2_gym.bench.episodes import SHIPPED_SETS, load_episode_set
+    from ex2_gym.evaluation.episodes import SHIPPED_SETS, load_episode_set
 
     for name in SHIPPED_SETS:
-        text = resources.files("ex2_gym.bench").joinpath("sets", f"{name}.json").read_text()
+        text = resources.files("ex2_gym.evaluation").joinpath("sets", f"{name}.json").read_text()
         doc, episodes = load_episode_set(name)
         assert json.loads(text)["checksum"] == doc["checksum"] and doc["version"] == 2
     test, small = load_episode_set("test")[1], load_episode_set("test-216")[1]
@@ -219,7 +219,7 @@ def test_shipped_sets_are_package_data():
 
 
 def test_a_row_is_re_verified_against_its_results_with_or_without_claims(runs, tmp_path, capsys):
-    from ex2_gym.bench.submission import content_sha256, without_claims, write_submission
+    from ex2_gym.evaluation.submission import content_sha256, without_claims, write_submission
 
     first = tmp_path / "first"
     assert _score(runs, runs["nav"].with_suffix(".ex2sub"), first) == 0
@@ -245,8 +245,8 @@ def test_every_board_row_with_evidence_has_its_submission_and_replays_to_its_sco
     is the one its results record, and replaying some of its episodes gives the row's scores."""
     from pathlib import Path
 
-    from ex2_gym.bench.scoring import row_disagreement
-    from ex2_gym.bench.submission import content_sha256, write_submission
+    from ex2_gym.evaluation.scoring import row_disagreement
+    from ex2_gym.evaluation.submission import content_sha256, write_submission
 
     root = Path(__file__).resolve().parents[1]
     evidenced = []

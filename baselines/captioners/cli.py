@@ -166,9 +166,9 @@ def _evaluate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 
     from baselines.captioners.dataset import DatasetError
     from baselines.captioners.quality import evaluate_captioner, quality_table
-    from ex2_gym.bench.arguments import parse_options
     from ex2_gym.captioning import CaptionerError
-    from ex2_gym.metrics.records import write_json
+    from ex2_gym.evaluation.arguments import parse_options
+    from ex2_gym.metrics.speech_records import write_json
 
     if args.limit_views < 0:
         parser.error(f"--limit-views {args.limit_views}: expected 0 (all) or more")

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from ex2_gym.metrics.captions import CaptionScoring, coverage_key, score_episodes, summarise
-from ex2_gym.metrics.records import RecordError, load_speech_records, scores_document, write_json
+from ex2_gym.metrics.speech_records import RecordError, load_speech_records, scores_document, write_json
 from ex2_gym.metrics.stats import Summary
 
 

@@ -1,7 +1,7 @@
 """Table II from episode records: each speaker policy is a filter over the recorded decisions.
 
 A version-2 record of a run with a captioner holds, at every decision, the speaker's signals
-and one caption of the view (``ex2_gym.bench.records``). :func:`speech_of` re-applies a policy
+and one caption of the view (``ex2_gym.evaluation.records``). :func:`speech_of` re-applies a policy
 to a record: the decisions where it speaks, with their captions (an empty caption says
 nothing and is dropped), become the episode's speech, scored by
 :mod:`ex2_gym.metrics.captions` (coverage, precision, F1, diversity between consecutive

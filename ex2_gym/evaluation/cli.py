@@ -11,7 +11,7 @@ finished episode, written as it finishes), ``results.json``, ``table.md`` (the p
 layout) and ``trajectories.png``. Running the same command again resumes: finished episodes
 are read back, not rerun. The board takes only replayed submissions (``ex2-bench score``),
 published from the checkout by ``benchmark/publish.py``; the installed package writes only
-into the folders it is given (``ex2_gym.bench.submission`` documents the file and what is
+into the folders it is given (``ex2_gym.evaluation.submission`` documents the file and what is
 verified).
 """
 
@@ -25,9 +25,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from ex2_gym.bench.run import RunSpec
+    from ex2_gym.evaluation.run import RunSpec
 
-from ex2_gym.bench.arguments import SAFE_NAME, UsageError, output_folder_problem, parse_options, round_robin
+from ex2_gym.evaluation.arguments import SAFE_NAME, UsageError, output_folder_problem, parse_options, round_robin
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -140,18 +140,18 @@ def _check_run_folder(out: Path, run_meta: dict[str, Any]) -> None:
 def _main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] in ("submit", "score"):
-        from ex2_gym.bench import scoring
+        from ex2_gym.evaluation import scoring
 
         return scoring.submit_main(argv[1:]) if argv[0] == "submit" else scoring.score_main(argv[1:])
     if argv and argv[0] == "compare":
-        from ex2_gym.bench import compare
+        from ex2_gym.evaluation import compare
 
         return compare.main(argv[1:])
     parser = _parser()
     args = parser.parse_args(argv)
     try:
         if args.leaderboard:
-            from ex2_gym.bench.arguments import LEADERBOARD_MOVED
+            from ex2_gym.evaluation.arguments import LEADERBOARD_MOVED
 
             raise UsageError(LEADERBOARD_MOVED)
         return _run(args)
@@ -163,9 +163,9 @@ def _main(argv: list[str] | None = None) -> int:
 def _run(args: argparse.Namespace) -> int:
     """Run (or resume) the agent on the episode set and write the run's outputs."""
     from ex2_gym.agents import AgentLoadError, is_privileged, load_agent
-    from ex2_gym.bench.episodes import EpisodeSetError, load_episode_set
-    from ex2_gym.bench.episodes import scene_root as scene_root_of
-    from ex2_gym.bench.records import EpisodeRecordError, read_run_records, split_recorded
+    from ex2_gym.evaluation.episodes import EpisodeSetError, load_episode_set
+    from ex2_gym.evaluation.episodes import scene_root as scene_root_of
+    from ex2_gym.evaluation.records import EpisodeRecordError, read_run_records, split_recorded
 
     _check_counts(args)
     try:
@@ -193,7 +193,7 @@ def _run(args: argparse.Namespace) -> int:
     problem = output_folder_problem(out)
     if problem:
         raise UsageError(problem)
-    from ex2_gym.bench.run import EpisodeFailedError, RunSpec, run_episodes
+    from ex2_gym.evaluation.run import EpisodeFailedError, RunSpec, run_episodes
 
     spec = RunSpec(args.agent, options, {"name": doc["name"], "checksum": doc["checksum"]}, doc["steps"],
                    scene_format=doc.get("scene_format"), scene_options=doc.get("scene_options") or {},
@@ -238,9 +238,9 @@ def _write_outputs(out: Path, name: str, records: list[dict[str, Any]], track: s
                    spec: RunSpec, captioned: bool) -> tuple[dict[str, Any], Path]:
     """Score the run and write ``results.json``, ``table.md``, the figures and ``report.html``;
     print the table. Returns the results and the report's path."""
-    from ex2_gym.bench.html import write_run_report
-    from ex2_gym.bench.report import run_markdown, score_records, speech_summary, trajectory_figure
-    from ex2_gym.metrics.records import write_json
+    from ex2_gym.evaluation.html import write_run_report
+    from ex2_gym.evaluation.report import run_markdown, score_records, speech_summary, trajectory_figure
+    from ex2_gym.metrics.speech_records import write_json
 
     results = score_records(name, records, track)
     results["set_episodes"] = set_size
@@ -251,7 +251,7 @@ def _write_outputs(out: Path, name: str, records: list[dict[str, Any]], track: s
     (out / "table.md").write_text(md + "\n")
     trajectory_figure(records, out / "trajectories.png", load=spec.load_scene)
     if captioned:
-        from ex2_gym.bench.report import captioned_views_figure
+        from ex2_gym.evaluation.report import captioned_views_figure
 
         captioned_views_figure(records, out / "captions.png", load=spec.load_scene)
     report = write_run_report(out, results, records, load=spec.load_scene)

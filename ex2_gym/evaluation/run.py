@@ -20,8 +20,8 @@ from typing import Any, Final
 
 import numpy as np
 
-from ex2_gym.bench.episodes import Episode
-from ex2_gym.bench.records import RECORD_FORMAT, RECORD_VERSION, record_path, write_record
+from ex2_gym.evaluation.episodes import Episode
+from ex2_gym.evaluation.records import RECORD_FORMAT, RECORD_VERSION, record_path, write_record
 
 MIN_OBJECT_FRACTION = 0.01
 RESOLUTION = 84  # the navigation agents' camera (they see 84x84 after preprocessing)
@@ -46,7 +46,7 @@ class RunSpec:
 
     def scene_location(self, scene: str) -> str:
         """Where an episode's ``scene`` loads from (``scene_root`` joined, for relative names)."""
-        from ex2_gym.bench.episodes import scene_location
+        from ex2_gym.evaluation.episodes import scene_location
 
         return scene_location(scene, self.scene_root)
 
@@ -379,7 +379,7 @@ def _actions(t: int, eps: list[_Episode], agents: list[Any], spec: RunSpec, batc
 
 
 def _record(e: _Episode, spec: RunSpec, reference: str) -> dict[str, Any]:
-    """The episode record (``ex2_gym.bench.records``) of a finished episode."""
+    """The episode record (``ex2_gym.evaluation.records``) of a finished episode."""
     ep, replay = e.episode, spec.replay
     doc: dict[str, Any] = {
         "format": RECORD_FORMAT, "version": RECORD_VERSION, "episode": ep.id, "scene": ep.scene,

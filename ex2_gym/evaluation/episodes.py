@@ -1,6 +1,6 @@
 """Fixed episode sets: start poses drawn once from a seed, stored with a version and a checksum.
 
-The shipped sets are package data (``ex2_gym/bench/sets/<name>.json``, read through
+The shipped sets are package data (``ex2_gym/evaluation/sets/<name>.json``, read through
 ``importlib.resources``, so they are found after a plain ``pip install .``). A set file
 (``"format": "ex2-episode-set"``, ``"version": 2``)::
 
@@ -204,7 +204,7 @@ def scene_location(scene: str, root: str | None) -> str:
 
 
 def _shipped_text(name: str) -> str | None:
-    node = resources.files("ex2_gym.bench").joinpath("sets", f"{name}.json")
+    node = resources.files("ex2_gym.evaluation").joinpath("sets", f"{name}.json")
     return node.read_text() if node.is_file() else None
 
 

@@ -3,7 +3,7 @@
     ex2-bench submit bench-runs/random-mini -o random-mini.ex2sub
     ex2-bench score random-mini.ex2sub --workers 2
 
-``submit`` packs a finished run (its records) into one file (``ex2_gym.bench.submission``).
+``submit`` packs a finished run (its records) into one file (``ex2_gym.evaluation.submission``).
 ``score`` checks the file, replays every episode from the stored scene, start pose and seed
 with the submitted actions, scores the replay exactly as ``ex2-bench`` scores a run, and
 compares what the submission claims with it: the first disagreement (episode, step, field,
@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 from typing import Any, Final, Literal
 
-from ex2_gym.bench.arguments import UsageError
+from ex2_gym.evaluation.arguments import UsageError
 from ex2_gym.schema import Document, parse_json, validate
 
 
@@ -32,7 +32,7 @@ def _fail(parser: argparse.ArgumentParser, msg: str) -> int:
 
 def _set_of(name: str, split: str | None) -> tuple[dict[str, Any], list[Any]]:
     """The episode set a run or submission names: the shipped set of that name, or ``split``."""
-    from ex2_gym.bench.episodes import SHIPPED_SETS, EpisodeSetError, load_episode_set
+    from ex2_gym.evaluation.episodes import SHIPPED_SETS, EpisodeSetError, load_episode_set
 
     if split is None and name not in SHIPPED_SETS:
         raise EpisodeSetError(f"episode set {name!r} is not shipped with ex2-gym ({', '.join(SHIPPED_SETS)}); "
@@ -52,7 +52,7 @@ class RunResults(Document):
 
 def _run_results(path: Path) -> RunResults:
     """``path`` read as :class:`RunResults` (a run with no ``results.json`` yet has neither)."""
-    from ex2_gym.bench.submission import SubmissionError
+    from ex2_gym.evaluation.submission import SubmissionError
 
     if not path.is_file():
         return RunResults()
@@ -66,10 +66,10 @@ def _run_results(path: Path) -> RunResults:
 
 
 def submit_main(argv: list[str]) -> int:
-    from ex2_gym.bench.arguments import SAFE_NAME
-    from ex2_gym.bench.episodes import EpisodeSetError
-    from ex2_gym.bench.records import EpisodeRecordError, read_record, record_path
-    from ex2_gym.bench.submission import SubmissionError, pack, write_submission
+    from ex2_gym.evaluation.arguments import SAFE_NAME
+    from ex2_gym.evaluation.episodes import EpisodeSetError
+    from ex2_gym.evaluation.records import EpisodeRecordError, read_record, record_path
+    from ex2_gym.evaluation.submission import SubmissionError, pack, write_submission
 
     parser = argparse.ArgumentParser(prog="ex2-bench submit",
                                      description="Pack a finished ex2-bench run into a leaderboard submission.")
@@ -139,10 +139,10 @@ def _same_score(a: Any, b: Any) -> bool:
 
 def row_disagreement(row: dict[str, Any], doc: dict[str, Any], replayed: dict[str, Any]) -> str | None:
     """Why a replay does not re-verify a board row (``benchmark/results/*.json``), or None: the
-    submission must be the row's (its :func:`~ex2_gym.bench.submission.content_sha256`, or for a
+    submission must be the row's (its :func:`~ex2_gym.evaluation.submission.content_sha256`, or for a
     row published before that was recorded, the file's SHA-256) and each replayed episode's
     scores must equal the row's (numbers within :data:`REPLAY_RTOL`)."""
-    from ex2_gym.bench.submission import content_sha256
+    from ex2_gym.evaluation.submission import content_sha256
 
     v = row.get("verification") or {}
     if v.get("content_sha256") is None:
@@ -199,8 +199,8 @@ def _read_row(path: Path) -> dict[str, Any]:
 
 def _read_checked(path: Path, split: str | None, scene_root_arg: str | None) -> tuple[Any, ...]:
     """The submission (checked against its episode set), its SHA-256, the set and its scenes' root."""
-    from ex2_gym.bench.episodes import EpisodeSetError, scene_root
-    from ex2_gym.bench.submission import SubmissionError, check_header, check_submission, read_submission
+    from ex2_gym.evaluation.episodes import EpisodeSetError, scene_root
+    from ex2_gym.evaluation.submission import SubmissionError, check_header, check_submission, read_submission
 
     where = str(path)
     try:
@@ -253,7 +253,7 @@ def score_main(argv: list[str]) -> int:
 
 
 def _check_score_args(args: argparse.Namespace) -> None:
-    from ex2_gym.bench.arguments import LEADERBOARD_MOVED
+    from ex2_gym.evaluation.arguments import LEADERBOARD_MOVED
 
     if args.leaderboard:
         raise UsageError(LEADERBOARD_MOVED)
@@ -266,13 +266,13 @@ def _check_score_args(args: argparse.Namespace) -> None:
 
 def _score(args: argparse.Namespace) -> int:
     """Replay the submission, compare its claims, score it and write the replay's outputs."""
-    from ex2_gym.bench.arguments import output_folder_problem
-    from ex2_gym.bench.html import write_run_report
-    from ex2_gym.bench.records import EpisodeRecordError, read_run_records, split_recorded
-    from ex2_gym.bench.report import run_markdown, score_records, trajectory_figure
-    from ex2_gym.bench.run import EpisodeFailedError, Replay, RunSpec, run_episodes
-    from ex2_gym.bench.submission import content_sha256, describe_disagreement, first_disagreement
-    from ex2_gym.metrics.records import write_json
+    from ex2_gym.evaluation.arguments import output_folder_problem
+    from ex2_gym.evaluation.html import write_run_report
+    from ex2_gym.evaluation.records import EpisodeRecordError, read_run_records, split_recorded
+    from ex2_gym.evaluation.report import run_markdown, score_records, trajectory_figure
+    from ex2_gym.evaluation.run import EpisodeFailedError, Replay, RunSpec, run_episodes
+    from ex2_gym.evaluation.submission import content_sha256, describe_disagreement, first_disagreement
+    from ex2_gym.metrics.speech_records import write_json
 
     _check_score_args(args)
     where = str(args.submission)
@@ -341,7 +341,7 @@ def _score(args: argparse.Namespace) -> int:
         "rescored": bool(disagreements), "disagreements": disagreements[:20],
         "disagreeing_episodes": len(disagreements)}
     if doc["captioner"]:
-        from ex2_gym.bench.report import speech_summary
+        from ex2_gym.evaluation.report import speech_summary
 
         results["speech"] = speech_summary(records, out)
     write_json(results, out / "results.json")

@@ -9,7 +9,7 @@ intervals of the means: a difference whose interval excludes 0 is one the episod
 resolves. The table also gives in how many episodes the run scored higher.
 
 Exploration surprisal is compared only between results of scoring version 3 or later (older
-results have no such column, ``ex2_gym.bench.report``).
+results have no such column, ``ex2_gym.evaluation.report``).
 """
 
 from __future__ import annotations
@@ -79,7 +79,7 @@ def _read(path: str) -> dict[str, Any]:
         raise CompareError(f"{path}: cannot read it ({exc.strerror}); pass a results.json of ex2-bench") from None
     except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise CompareError(f"{path}: not valid JSON ({type(exc).__name__}); pass a results.json of ex2-bench") from None
-    from ex2_gym.bench.report import RESULTS_FORMAT
+    from ex2_gym.evaluation.report import RESULTS_FORMAT
 
     if not isinstance(doc, dict) or doc.get("format") != RESULTS_FORMAT or not isinstance(doc.get("per_episode"), list):
         raise CompareError(f"{path}: not an {RESULTS_FORMAT!r} file with 'per_episode'; pass a results.json of "

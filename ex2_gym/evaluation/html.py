@@ -2,7 +2,7 @@
 
 Both are single files that work offline from ``file://``: no script, style sheet, font or
 image is fetched from anywhere (images are inlined as ``data:`` URIs, the page's script is
-inlined). They are rendered with Jinja2 from ``ex2_gym/bench/templates/``.
+inlined). They are rendered with Jinja2 from ``ex2_gym/evaluation/templates/``.
 
 ``report.html`` (:func:`write_run_report`, written by ``ex2-bench`` and ``ex2-bench score``)
 holds the run's Table I row (``results.json``), how it moved
@@ -51,7 +51,7 @@ EPISODE_COLUMNS: Final[tuple[tuple[str, str], ...]] = (
 def _environment():  # type: ignore[no-untyped-def]
     from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescape
 
-    env = Environment(loader=PackageLoader("ex2_gym", "bench/templates"), autoescape=select_autoescape(["html"]),
+    env = Environment(loader=PackageLoader("ex2_gym", "evaluation/templates"), autoescape=select_autoescape(["html"]),
                       undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True)
     env.filters["num"] = _num
     return env
@@ -94,7 +94,7 @@ def _trajectory(record: dict[str, Any]) -> list[list[float]]:
 
 
 def _caption_words(text: str, mentioned: set[str]) -> list[dict[str, Any]]:
-    from ex2_gym.bench.report import is_mentioned
+    from ex2_gym.evaluation.report import is_mentioned
 
     return [{"text": w, "hit": is_mentioned(w, mentioned)} for w in text.split()]
 
@@ -105,7 +105,7 @@ def _decisions(records: list[dict[str, Any]], load: Callable[[str], Any]) -> lis
     and the nouns that name something in it."""
     from PIL import Image
 
-    from ex2_gym.bench.report import mentioned_in_view
+    from ex2_gym.evaluation.report import mentioned_in_view
     from ex2_gym.metrics.language import WordVectors, extract_nouns
     from ex2_gym.sim import CameraConfig, Simulator
     from ex2_gym.sim.renderer import Renderer
@@ -165,7 +165,7 @@ def _episode_rows(results: dict[str, Any], records: list[dict[str, Any]]) -> lis
 
 
 def _summary_cells(results: dict[str, Any]) -> list[dict[str, Any]]:
-    from ex2_gym.bench.report import MEASURES
+    from ex2_gym.evaluation.report import MEASURES
 
     cells = []
     for key in MEASURES:
@@ -182,7 +182,7 @@ def _scaled(v: float | None, by: float = 100.0) -> float | None:
 
 
 def _speech_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
-    from ex2_gym.bench.report import PAPER_LOQUACITY
+    from ex2_gym.evaluation.report import PAPER_LOQUACITY
 
     speech = results.get("speech")
     if not speech:
@@ -200,7 +200,7 @@ def write_run_report(out: Path, results: dict[str, Any], records: list[dict[str,
                      load: Callable[[str], Any] | None = None) -> Path:
     """Write ``out/report.html``: the run of ``results.json`` and its ``records``, browsable
     offline (module docstring); ``load`` loads a record's scene (default ``load_scene``)."""
-    from ex2_gym.bench.report import motion_line, provenance_lines, verification
+    from ex2_gym.evaluation.report import motion_line, provenance_lines, verification
     from ex2_gym.scenes import load_scene
 
     load = load or load_scene
@@ -223,7 +223,7 @@ def write_run_report(out: Path, results: dict[str, Any], records: list[dict[str,
 def board_rows(results: list[dict[str, Any]], reports: Path, submissions: Path) -> list[dict[str, Any]]:
     """One row per results file, ranked by area seen within each set and track, with the
     relative links of its replay's report and its submission where those files exist."""
-    from ex2_gym.bench.report import verification
+    from ex2_gym.evaluation.report import verification
 
     rows = []
     for r in results:

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
 
 if TYPE_CHECKING:
-    from ex2_gym.bench.episodes import Episode
+    from ex2_gym.evaluation.episodes import Episode
 
 
 class UsageError(ValueError):

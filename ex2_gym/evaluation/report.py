@@ -93,7 +93,7 @@ def is_partial(results: dict[str, Any]) -> bool:
         return bool(v["partial"])
     size = results.get("set_episodes")
     if size is None:  # results written before the field existed: the shipped set's size
-        from ex2_gym.bench.episodes import shipped_set
+        from ex2_gym.evaluation.episodes import shipped_set
 
         shipped = shipped_set(results["episode_set"]["name"])
         size = len(shipped["episodes"]) if shipped else results["episodes"]
@@ -103,7 +103,7 @@ def is_partial(results: dict[str, Any]) -> bool:
 def _older_set(results: dict[str, Any]) -> bool:
     """Whether a result names a shipped set by a checksum other than the shipped file's (a run
     recorded before the set file was re-checksummed, or on an edited copy)."""
-    from ex2_gym.bench.episodes import shipped_set
+    from ex2_gym.evaluation.episodes import shipped_set
 
     shipped = shipped_set(results["episode_set"]["name"])
     return shipped is not None and shipped["checksum"] != results["episode_set"].get("checksum")
@@ -158,8 +158,8 @@ def speech_summary(records: list[dict[str, Any]], out: Path | None = None) -> di
     (``ex2-score-captions`` reproduces each cell from them)."""
     from dataclasses import asdict
 
-    from ex2_gym.metrics.records import dump_speech_records, write_json
     from ex2_gym.metrics.speech import table_two
+    from ex2_gym.metrics.speech_records import dump_speech_records, write_json
     from ex2_gym.speaker import SCALE_VERSION
 
     columns = {}
@@ -535,9 +535,9 @@ def publish(checkout: Path, results_path: Path, results: dict[str, Any], doc: di
     replays); the run's ``report`` (``report.html``) goes to ``docs/board/reports/<row>.html``."""
     import shutil
 
-    from ex2_gym.bench.episodes import SHIPPED_SETS, shipped_set
-    from ex2_gym.bench.html import write_board_page
-    from ex2_gym.bench.submission import without_claims, write_submission
+    from ex2_gym.evaluation.episodes import SHIPPED_SETS, shipped_set
+    from ex2_gym.evaluation.html import write_board_page
+    from ex2_gym.evaluation.submission import without_claims, write_submission
 
     results_dir, board = checkout / "benchmark" / "results", checkout / "leaderboard.md"
     if not board.is_file() or not results_dir.is_dir():

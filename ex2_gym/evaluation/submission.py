@@ -17,7 +17,7 @@ File ``NAME.ex2sub``: gzip-compressed JSON (plain JSON is read too), ``"format":
 What is trusted: the action string of every episode and, for a run with a captioner, the
 text of each caption (one per speaker decision, every ``speaker_period`` steps). Everything
 that is scored is recomputed by replaying the actions in the deterministic environment
-(``ex2-bench score``, through :class:`ex2_gym.bench.run.Replay`): reference surprisal, area seen, objects
+(``ex2-bench score``, through :class:`ex2_gym.evaluation.run.Replay`): reference surprisal, area seen, objects
 seen, collisions, and the category fractions of each caption's view. ``claimed`` (what the
 submitter's run recorded) is optional and never trusted: it is compared with the replay
 (:func:`first_disagreement`) and a disagreement rejects the submission, or with ``--rescore``
@@ -38,7 +38,7 @@ from typing import Annotated, Any, Final, Literal
 
 from pydantic import Field, field_validator
 
-from ex2_gym.bench.episodes import Episode
+from ex2_gym.evaluation.episodes import Episode
 from ex2_gym.schema import Document, Positive, json_type, validate
 
 SUBMISSION_FORMAT: Final[str] = "ex2-submission"
@@ -151,7 +151,7 @@ class SubmittedAgent(Document):
     @field_validator("name")
     @classmethod
     def _safe(cls, name: str) -> str:
-        from ex2_gym.bench.arguments import SAFE_NAME
+        from ex2_gym.evaluation.arguments import SAFE_NAME
 
         if not SAFE_NAME.fullmatch(name):
             raise ValueError("use letters, digits, '.', '_', '-' and '+' only (it names files)")
