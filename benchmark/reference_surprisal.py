@@ -6,7 +6,7 @@ A new model is a new reference version: every published result names the one it 
     python benchmark/reference_surprisal.py
 """
 
-from ex2_gym.metrics.surprisal import train_reference
+from ex2_gym.metrics.surprisal import REFERENCE_PATH, train_reference
 
 if __name__ == "__main__":
-    print(train_reference())
+    print(train_reference(REFERENCE_PATH))

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from ex2_gym.evaluation.records import read_record
-from ex2_gym.speaker import calibrate, write_scale
+from ex2_gym.speaker import SCALE_PATH, calibrate, write_scale
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{args[0]}: expected the records of an ex2-bench run of baselines.random", file=sys.stderr)
         return 2
     doc = calibrate(records)
-    print(f"wrote {write_scale(doc)}: factor {doc['factor']:.6f} from {doc['decisions']} decisions")
+    print(f"wrote {write_scale(doc, SCALE_PATH)}: factor {doc['factor']:.6f} from {doc['decisions']} decisions")
     return 0
 
 

@@ -181,7 +181,9 @@ def calibrate(records: Sequence[dict[str, object]], target: float = PAPER_RANDOM
                        "python benchmark/speaker_scale.py bench-runs/random-val"}
 
 
-def write_scale(doc: dict[str, object], path: Path = SCALE_PATH) -> Path:
+def write_scale(doc: dict[str, object], path: Path) -> Path:
+    """Write the scale document ``doc`` to ``path`` with its checksum (the checkout's
+    ``benchmark/speaker_scale.py`` writes the shipped one)."""
     body = {k: v for k, v in doc.items() if k != "sha256"}
     body["sha256"] = hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
     path.write_text(json.dumps(body, indent=1, sort_keys=True) + "\n")

@@ -167,11 +167,12 @@ def exploration_score(per_step: np.ndarray, new_area: Sequence[float] | np.ndarr
     return navigation_score(s * exploration_weights(new_area), window)
 
 
-def train_reference(episodes: int = 61, steps: int = 400, epochs: int = 20, seed: int = 0,
-                    out: Path = REFERENCE_PATH) -> str:
+def train_reference(out: Path, episodes: int = 61, steps: int = 400, epochs: int = 20, seed: int = 0) -> str:
     """The recipe: one random-agent episode of ``steps`` in each train house (61), the
     transitions' features from φ (seed :data:`FEATURES_SEED`), the forward model trained with
-    Adam (lr 1e-3, batch 256) for ``epochs`` passes. Writes the weights; returns their SHA-256."""
+    Adam (lr 1e-3, batch 256) for ``epochs`` passes. Writes the weights to ``out``
+    (``benchmark/reference_surprisal.py`` passes the shipped :data:`REFERENCE_PATH`); returns
+    their SHA-256."""
     import gymnasium as gym
     import torch
 
