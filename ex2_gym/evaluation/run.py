@@ -528,8 +528,8 @@ def _died(spec: RunSpec, pool: ProcessPoolExecutor, done: int, out: Path) -> str
         if proc.exitcode not in (None, 0):
             codes.append(proc.exitcode)
     how = ""
-    if codes:
-        code = codes[0]
+    if codes:  # the pool terminates the other workers (SIGTERM) once one has died: name the first death
+        code = sorted(codes, key=lambda c: c == -signal.SIGTERM)[0]
         how = f" (killed by {signal.Signals(-code).name})" if code < 0 and -code in signal.valid_signals() else \
             f" (exit code {code})"
     if done == 0:
