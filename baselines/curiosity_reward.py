@@ -1,7 +1,7 @@
 """Curiosity as the reward of a stable-baselines3 PPO: the training glue of the eX² agents.
 
 :class:`CuriosityVecEnv` wraps the training envs and replaces their reward with the surprisal
-of ``ex2_gym.curiosity`` (Eq. 7), minus the repeated-action penalty (Eq. 9), normalised by the
+of ``ex2_gym.curiosity_model`` (Eq. 7), minus the repeated-action penalty (Eq. 9), normalised by the
 running scale of the discounted intrinsic return (:class:`ReturnNormaliser`, Burda et al.,
 ICLR 2019, Section 2.2); it trains the forward and inverse models on each rollout (Eq. 8).
 A warm-up on random steps (:meth:`CuriosityVecEnv.warm_up`) fits the observation statistics,
@@ -17,7 +17,7 @@ import torch
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-from ex2_gym.curiosity import N_ACTIONS, PAPER_RANDOM_STEP_SURPRISAL, Curiosity, RepeatPenalty
+from ex2_gym.curiosity_model import N_ACTIONS, PAPER_RANDOM_STEP_SURPRISAL, Curiosity, RepeatPenalty
 
 
 class ReturnNormaliser:

@@ -31,7 +31,7 @@ def probe(run: Path, houses: list[str], steps: int = 300, agents: tuple[str, ...
     import ex2_gym  # noqa: F401
     from baselines.train import Args, curiosity_config
     from ex2_gym.agents import agent_info, load_agent
-    from ex2_gym.curiosity import Curiosity
+    from ex2_gym.curiosity_model import Curiosity
     from ex2_gym.wrappers import MODALITIES, PAPER_STACK, FrameStack
 
     meta = json.loads((run / "run.json").read_text())

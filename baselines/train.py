@@ -167,7 +167,7 @@ RECIPES: dict[str, dict[str, Any]] = {
 
 def curiosity_config(args: Args):  # type: ignore[no-untyped-def]
     """The CuriosityConfig of a run: the recipe's settings, then ``--curiosity-options``."""
-    from ex2_gym.curiosity import CuriosityConfig
+    from ex2_gym.curiosity_model import CuriosityConfig
 
     values: dict[str, Any] = dict(RECIPES[args.recipe]["curiosity"])
     known = {f.name: f.type for f in fields(CuriosityConfig)}
@@ -410,7 +410,7 @@ def export_policy(model, args: Args, run: Path, path: Path, curiosity) -> None: 
         "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
         "penalty": args.agent == "ex2", "curiosity": config, "warm_up": meta.get("warm_up"),
         "reward": "coverage" if curiosity is None else "curiosity",
-        # beyond the paper: a named variant, never reported as eX² (ex2_gym.curiosity.CuriosityConfig)
+        # beyond the paper: a named variant, never reported as eX² (ex2_gym.curiosity_model.CuriosityConfig)
         "variant": "novelty" if curiosity is not None and curiosity.config.novelty_bonus > 0 else None,
         "steps": meta.get("steps"), "seed": args.seed, "wall_s": meta.get("wall_s"),
         "command": meta.get("command"), "ppo": {k: getattr(args, k) for k in (
@@ -426,7 +426,7 @@ def train(args: Args) -> Path:
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from baselines.curiosity_reward import CuriosityVecEnv
-    from ex2_gym.curiosity import Curiosity
+    from ex2_gym.curiosity_model import Curiosity
     from ex2_gym.device import hold_freed_memory, resolve_device
     from ex2_gym.wrappers import MODALITIES, PAPER_STACK
 

@@ -25,7 +25,7 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
     ## Description
     The navigation setting of *Explore and Explain: Self-supervised Navigation and Recounting*
     (Bigazzi et al., ICPR 2020, Section III): an agent in a multi-room house moves with three
-    discrete actions and observes RGB-D images. Curiosity (``ex2_gym.curiosity``), speaker
+    discrete actions and observes RGB-D images. Curiosity (``ex2_gym.curiosity_model``), speaker
     policies and captioners build on the observation and the info dict. Scenes are procedural
     semantic houses by default (``ex2_gym.scenes.procedural``) or ``.ex2scene`` files.
 

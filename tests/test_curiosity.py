@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from ex2_gym.curiosity import (
+from ex2_gym.curiosity_model import (
     Curiosity,
     CuriosityConfig,
     ForwardModel,
@@ -159,7 +159,7 @@ def test_ema_normaliser_forgets_the_first_rollouts():
 
 
 def test_warm_up_calibrates_eta_to_the_papers_scale():
-    from ex2_gym.curiosity import PAPER_RANDOM_STEP_SURPRISAL
+    from ex2_gym.curiosity_model import PAPER_RANDOM_STEP_SURPRISAL
 
     venv = _curious_venv(True)
     stats = venv.warm_up(16, epochs=1)

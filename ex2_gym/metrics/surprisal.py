@@ -2,8 +2,8 @@
 
 The paper (Table I) reports surprisal for every agent, the random one included, so the
 yardstick cannot be the agent's own curiosity module. The reference model is a
-:class:`~ex2_gym.curiosity.RandomFeatures` φ (seed :data:`FEATURES_SEED`) and a
-:class:`~ex2_gym.curiosity.ForwardModel` trained once on random-agent transitions from the
+:class:`~ex2_gym.curiosity_model.RandomFeatures` φ (seed :data:`FEATURES_SEED`) and a
+:class:`~ex2_gym.curiosity_model.ForwardModel` trained once on random-agent transitions from the
 train houses (recipe: :func:`train_reference`, command ``python benchmark/reference_surprisal.py`` from the checkout).
 Its weights ship in ``ex2_gym/metrics/reference/`` and are verified against
 :data:`REFERENCE_SHA256` before use; :data:`REFERENCE_VERSION` is written into every result.
@@ -65,7 +65,7 @@ class ReferenceSurprisal:
         """``device``: where the networks run (:func:`ex2_gym.device.resolve_device`'s strings)."""
         import torch
 
-        from ex2_gym.curiosity import ForwardModel, RandomFeatures
+        from ex2_gym.curiosity_model import ForwardModel, RandomFeatures
 
         if not path.is_file():
             raise ReferenceModelError(f"reference surprisal weights {path} not found; reinstall ex2-gym")
@@ -90,7 +90,7 @@ class ReferenceSurprisal:
 
     def score(self, frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """Surprisal of each transition: ``frames (T + 1, 8, 84, 84) uint8``, ``actions (T,)``."""
-        from ex2_gym.curiosity import surprisal
+        from ex2_gym.curiosity_model import surprisal
 
         torch = self._torch
         if len(frames) != len(actions) + 1:
@@ -177,7 +177,7 @@ def train_reference(out: Path, episodes: int = 61, steps: int = 400, epochs: int
     import torch
 
     import ex2_gym  # noqa: F401
-    from ex2_gym.curiosity import ForwardModel, RandomFeatures, forward_loss
+    from ex2_gym.curiosity_model import ForwardModel, RandomFeatures, forward_loss
     from ex2_gym.scenes import house_names
     from ex2_gym.wrappers import FrameStack
 
