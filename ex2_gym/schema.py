@@ -86,7 +86,7 @@ def _expected(error: Any) -> str:
         "float_type": "a number", "finite_number": "a finite number", "string_type": "a string",
         "bool_type": "true or false", "list_type": "a list", "dict_type": "an object", "model_type": "an object",
         "model_attributes_type": "an object", "missing": "a value (the field is missing)",
-        "none_required": "null",
+        "none_required": "null", "string_unicode": "valid Unicode text (a lone surrogate is not)",
     }
     if kind in words:
         return words[kind]

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 import ex2_gym  # noqa: F401
 from baselines.captioners.house_captions import (
+    GENERATOR_VERSION,
     KIND_WORDS,
     ROOM_WORDS,
     colour_word,
@@ -114,4 +115,46 @@ def test_the_dataset_file_is_checked(tmp_path):
     edited["generator"] = 0
     path.write_bytes(gzip.compress(json.dumps(edited).encode()))
     with pytest.raises(DatasetError, match="generator version 0"):
+        load(path)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda v: v.update(pose=[0.0, float("nan"), 0.0]), r"field 'splits\.val\[0\]\.pose\[1\]' is nan; expected a finite"),
+    (lambda v: v.update(house="test/99"), r"'splits\.val\[0\]\.house' is 'test/99': expected a procedural house"),
+    (lambda v: v.update(references=[]), r"'splits\.val\[0\]\.references' .*expected a non-empty list"),
+    (lambda v: v["references"].append("a chair \ud800"), r"'splits\.val\[0\]\.references\[1\]' .*lone surrogate"),
+    (lambda v: v.update(room="a \udfff"), r"'splits\.val\[0\]' holds a lone surrogate"),
+])
+def test_a_dataset_with_a_valid_checksum_is_still_checked(tmp_path, edit, message):
+    """A file whose checksum was recomputed after an edit is read field by field like any input."""
+    import gzip
+    import json
+
+    from baselines.captioners.dataset import DatasetError, checksum, load
+
+    view = {"house": "val/00", "pose": [1.0, 2.0, 0.5], "agent": "random", "room": "kitchen", "kinds": ["chair"],
+            "references": ["a kitchen with a chair"]}
+    doc = {"format": "ex2-house-captions", "version": 1, "generator": GENERATOR_VERSION, "splits": {"val": [view]}}
+    edit(view)
+    doc["checksum"] = checksum(doc)
+    path = tmp_path / "d.json.gz"
+    path.write_bytes(gzip.compress(json.dumps(doc).encode()))
+    with pytest.raises(DatasetError, match=message) as info:
+        load(path)
+    assert str(path) in str(info.value) and "ex2-captions build" in str(info.value)
+
+
+def test_a_damaged_or_deep_dataset_file_is_one_line(tmp_path):
+    import gzip
+
+    from baselines.captioners.dataset import DatasetError, load
+
+    path = tmp_path / "d.json.gz"
+    data = bytearray(gzip.compress(b'{"format": "ex2-house-captions", "splits": {}}' * 50))
+    data[30] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.raises(DatasetError, match="not a readable gzip file"):
+        load(path)
+    path.write_bytes(gzip.compress(b"[" * 100_000 + b"]" * 100_000))
+    with pytest.raises(DatasetError, match="nested too deeply"):
         load(path)

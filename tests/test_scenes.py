@@ -131,6 +131,48 @@ def test_reader_rejects_corrupt_files(tmp_path, house):
         Scene.load(tmp_path / "missing.ex2scene")
 
 
+@pytest.mark.parametrize("edit, message", [
+    (lambda m: m["instances"][0].update(id=1.7), r"field 'instances\[0\]\.id' is 1\.7; expected an integer"),
+    (lambda m: m["instances"][1].update(category="4"), r"'instances\[1\]\.category' is '4'; expected an integer"),
+    (lambda m: m["instances"][0].update(category=99), r"'instances\[0\]\.category' is 99; expected a value < 42"),
+    (lambda m: m["navmap"].update(cell=float("nan")), r"'navmap\.cell' is nan; expected a finite number"),
+    (lambda m: m["navmap"].update(shape=[10**9, 10**9]), r"'navmap\.shape\[0\]' is 1000000000; expected a value <="),
+    (lambda m: m["rooms"][0].update(footprint=[[0, 0, 0]]), r"'rooms\[0\]\.footprint\[0\]'"),
+    (lambda m: m.pop("navmap"), r"field 'navmap' is missing"),
+    (lambda m: m.update(name="a \ud800"), r"field 'name'.*lone surrogate"),
+])
+def test_reader_names_the_bad_meta_field(tmp_path, house, edit, message):
+    """Every field of meta.json is typed: a wrong one is one line naming the file and the field."""
+    path = house.save(tmp_path / "h.ex2scene")
+
+    def change(name, data):
+        if name != "meta.json":
+            return data
+        meta = json.loads(data)
+        edit(meta)
+        return json.dumps(meta).encode()
+
+    with pytest.raises(SceneFileError, match=message) as info:
+        Scene.load(_rewrite(path, tmp_path, change))
+    assert "meta.json" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_reader_refuses_arrays_of_the_wrong_kind(tmp_path, house):
+    path = house.save(tmp_path / "h.ex2scene")
+
+    def strings(name, data):
+        if name != "vertices.npy":
+            return data
+        import io
+
+        buf = io.BytesIO()
+        np.lib.format.write_array(buf, np.array([["a", "b", "c"]] * 3))
+        return buf.getvalue()
+
+    with pytest.raises(SceneFileError, match="'vertices' is a <U1 array; expected floats"):
+        Scene.load(_rewrite(path, tmp_path, strings))
+
+
 def test_cache_folder_follows_the_environment_variable(monkeypatch, tmp_path):
     monkeypatch.setenv("EX2_GYM_CACHE", str(tmp_path / "cache"))
     assert cache_dir() == tmp_path / "cache"

@@ -22,15 +22,18 @@ another generator version is refused with the command that rebuilds it.
 
 from __future__ import annotations
 
+import functools
 import gzip
 import hashlib
 import json
 from pathlib import Path
-from typing import Any, Final
+from typing import Annotated, Any, Final
 
 import numpy as np
+from pydantic import AfterValidator, Field
 
 from baselines.captioners.house_captions import GENERATOR_VERSION, references, view_facts
+from ex2_gym.schema import Document, Finite, NonEmptyStr, parse_json, validate
 
 DATASET_FORMAT: Final[str] = "ex2-house-captions"
 DATASET_VERSION: Final[int] = 1
@@ -153,15 +156,51 @@ def write(doc: dict[str, Any], path: Path) -> None:
     os.replace(tmp, path)
 
 
+@functools.cache
+def _houses() -> frozenset[str]:
+    from ex2_gym.scenes import SPLITS, house_names
+
+    return frozenset(h for split in SPLITS for h in house_names(split))
+
+
+def _procedural_house(name: str) -> str:
+    """``name`` if it names a procedural house (``test/07``), which :func:`render_view` renders."""
+    if name not in _houses():
+        raise ValueError("expected a procedural house such as 'train/03'")
+    return name
+
+
+class View(Document):
+    """One view of the dataset: where it was seen from and its reference captions."""
+
+    house: Annotated[str, AfterValidator(_procedural_house)]
+    pose: Annotated[list[Finite], Field(min_length=3, max_length=3)]
+    agent: NonEmptyStr
+    room: str
+    kinds: list[str]
+    references: Annotated[list[NonEmptyStr], Field(min_length=1)]
+
+
+class DatasetDocument(Document):
+    """A house-captions file (see the module docstring)."""
+
+    splits: dict[str, list[View]]
+    checksum: str
+
+
 def load(path: Path = DEFAULT_PATH) -> dict[str, Any]:
-    """Read and check a dataset file."""
+    """Read and check a dataset file: its format, generator version, checksum and every view's
+    fields (:class:`View`)."""
+    import zlib
+
     rebuild = f"rebuild it with: ex2-captions build -o {path}"
     if not path.is_file():
         raise DatasetError(f"{path}: no such dataset file; {rebuild}")
     try:
-        doc = json.loads(gzip.decompress(path.read_bytes()))
-    except (OSError, EOFError, json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise DatasetError(f"{path}: not a readable dataset file ({exc}); {rebuild}") from None
+        text = gzip.decompress(path.read_bytes())
+    except (OSError, EOFError, zlib.error) as exc:
+        raise DatasetError(f"{path}: not a readable gzip file ({exc}); {rebuild}") from None
+    doc = parse_json(text, str(path), DatasetError, f"; {rebuild}")
     if not isinstance(doc, dict) or doc.get("format") != DATASET_FORMAT or doc.get("version") != DATASET_VERSION:
         raise DatasetError(f"{path}: not an {DATASET_FORMAT} version {DATASET_VERSION} file; {rebuild}")
     if doc.get("generator") != GENERATOR_VERSION:
@@ -169,7 +208,23 @@ def load(path: Path = DEFAULT_PATH) -> dict[str, Any]:
                            f"version {GENERATOR_VERSION}; {rebuild}")
     if checksum(doc) != doc.get("checksum"):
         raise DatasetError(f"{path}: checksum mismatch (the file was edited or is incomplete); {rebuild}")
+    validate(DatasetDocument, doc, str(path), DatasetError, f"; {rebuild}")
+    try:  # valid Unicode throughout (a JSON \\ud800 escape makes a lone surrogate): one pass, not per string
+        json.dumps(doc, ensure_ascii=False).encode("utf-8")
+    except UnicodeEncodeError:
+        bad = next(f"splits.{k}[{i}]" for k, views in doc["splits"].items() for i, v in enumerate(views)
+                   if _has_surrogate(v))
+        raise DatasetError(f"{path}: field {bad!r} holds a lone surrogate, which is not valid Unicode; "
+                           f"{rebuild}") from None
     return doc
+
+
+def _has_surrogate(view: dict[str, Any]) -> bool:
+    try:
+        json.dumps(view, ensure_ascii=False).encode("utf-8")
+    except UnicodeEncodeError:
+        return True
+    return False
 
 
 __all__ = ["DATASET_FORMAT", "DEFAULT_PATH", "DatasetError", "build", "load", "render_view", "write"]

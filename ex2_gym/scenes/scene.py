@@ -27,10 +27,12 @@ import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Final
+from typing import Annotated, Any, Final, Literal
 
 import numpy as np
+from pydantic import Field
 
+from ex2_gym.schema import Count, Document, Finite, Text, parse_json, validate
 from ex2_gym.taxonomy import MPCAT40, NUM_CATEGORIES
 
 SCENE_FORMAT_VERSION: Final[int] = 1
@@ -179,6 +181,12 @@ class Scene:
     def validate(self, where: str = "scene") -> None:
         """Check array shapes, dtypes, index ranges and finiteness; raise ``SceneFileError``."""
         v, f = self.vertices, self.faces
+        kinds = {"vertices": "f", "faces": "iu", "face_instance": "iu", "face_material": "iu", "materials": "f"}
+        for key, kind in kinds.items():
+            a = getattr(self, key)
+            if not isinstance(a, np.ndarray) or a.dtype.kind not in kind:
+                raise SceneFileError(f"{where}: {key!r} is a {getattr(a, 'dtype', type(a).__name__)} array; expected "
+                                     f"{'floats' if kind == 'f' else 'integers'}; rebuild the scene")
         if v.ndim != 2 or v.shape[1] != 3 or len(v) == 0:
             raise SceneFileError(f"{where}: 'vertices' must be a non-empty (V, 3) array, got {v.shape}")
         if not np.isfinite(v).all():
@@ -269,7 +277,8 @@ class Scene:
                 names = set(zf.namelist())
                 if "meta.json" not in names:
                     raise SceneFileError(f"{path}: missing 'meta.json'; not an ex2scene file")
-                meta = json.loads(zf.read("meta.json"))
+                meta = parse_json(zf.read("meta.json"), f"{path}: 'meta.json'", SceneFileError,
+                                  "; rebuild the scene")
                 _check_meta(meta, path)
                 arrays: dict[str, np.ndarray] = {}
                 for key in ("vertices", "faces", "face_instance", "face_material", "materials",
@@ -285,48 +294,81 @@ class Scene:
             raise SceneFileError(
                 f"{path}: corrupt scene file ({exc}); delete it to have it rebuilt"
             ) from None
-        try:
-            nm = meta["navmap"]
-            shape = tuple(int(s) for s in nm["shape"])
-            n = shape[0] * shape[1]
+        doc = validate(SceneMeta, meta, f"{path}: 'meta.json'", SceneFileError, "; rebuild the scene")
+        nm = doc.navmap
+        shape = (nm.shape[0], nm.shape[1])
+        n = shape[0] * shape[1]
 
-            def grid(key: str) -> np.ndarray:
-                bits = np.unpackbits(arrays[key])
-                if len(bits) < n:
-                    raise SceneFileError(f"{path}: {key!r} holds fewer than {n} cells")
-                return bits[:n].reshape(shape).astype(bool)
+        def grid(key: str) -> np.ndarray:
+            if arrays[key].dtype != np.uint8:
+                raise SceneFileError(f"{path}: {key!r} is a {arrays[key].dtype} array; expected bit-packed uint8; "
+                                     "rebuild the scene")
+            bits = np.unpackbits(arrays[key].ravel())
+            if len(bits) < n:
+                raise SceneFileError(f"{path}: {key!r} holds fewer than {n} cells (navmap.shape {list(shape)}); "
+                                     "rebuild the scene")
+            return bits[:n].reshape(shape).astype(bool)
 
-            navmap = NavigableMap(
-                origin=(float(nm["origin"][0]), float(nm["origin"][1])),
-                cell=float(nm["cell"]), floor_z=float(nm["floor_z"]),
-                body_radius=float(nm["body_radius"]), body_height=float(nm["body_height"]),
-                camera_height=float(nm["camera_height"]),
-                interior=grid("nav_interior"), free=grid("nav_free"),
-                occluder=grid("nav_occluder"),
-            )
-            instances = tuple(
-                Instance(int(i["id"]), int(i["category"]), str(i["raw_label"]), int(i["room"]))
-                for i in meta["instances"]
-            )
-            rooms = tuple(
-                Room(int(r["id"]), str(r["type"]),
-                     tuple((float(p[0]), float(p[1])) for p in r["footprint"]))
-                for r in meta["rooms"]
-            )
-        except (KeyError, TypeError, IndexError, ValueError) as exc:
-            if isinstance(exc, SceneFileError):
-                raise
-            raise SceneFileError(
-                f"{path}: malformed 'meta.json' ({type(exc).__name__}: {exc}); rebuild the scene"
-            ) from None
+        navmap = NavigableMap(
+            origin=(nm.origin[0], nm.origin[1]), cell=nm.cell, floor_z=nm.floor_z,
+            body_radius=nm.body_radius, body_height=nm.body_height, camera_height=nm.camera_height,
+            interior=grid("nav_interior"), free=grid("nav_free"), occluder=grid("nav_occluder"),
+        )
+        instances = tuple(Instance(i.id, i.category, i.raw_label, i.room) for i in doc.instances)
+        rooms = tuple(Room(r.id, r.type, tuple((q[0], q[1]) for q in r.footprint)) for r in doc.rooms)
         scene = cls(
-            name=str(meta["name"]), source=str(meta["source"]),
+            name=doc.name, source=doc.source,
             vertices=arrays["vertices"], faces=arrays["faces"],
             face_instance=arrays["face_instance"], face_material=arrays["face_material"],
             materials=arrays["materials"], instances=instances, rooms=rooms, navmap=navmap,
         )
         scene.validate(where=str(path))
         return scene
+
+
+Point = Annotated[list[Finite], Field(min_length=2, max_length=2)]
+
+
+class InstanceMeta(Document):
+    """One row of ``meta.json``'s instance table."""
+
+    id: Annotated[int, Field(ge=1)]
+    category: Annotated[int, Field(ge=0, lt=NUM_CATEGORIES)]
+    raw_label: Text
+    room: int
+
+
+class RoomMeta(Document):
+    """One room of ``meta.json``: its type and floor footprint polygon."""
+
+    id: int
+    type: Text
+    footprint: list[Point]
+
+
+class NavMeta(Document):
+    """The navigable map's frame in ``meta.json`` (its grids are ``.npy`` members)."""
+
+    origin: Point
+    cell: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    floor_z: Finite
+    body_radius: Annotated[float, Field(ge=0, allow_inf_nan=False)]
+    body_height: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    camera_height: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    #: rows and columns (at most 65,536 each; a house at 2.5 cm cells needs under 8,000)
+    shape: Annotated[list[Annotated[int, Field(ge=1, le=1 << 16)]], Field(min_length=2, max_length=2)]
+
+
+class SceneMeta(Document):
+    """``meta.json`` of an ``.ex2scene`` file (see the module docstring)."""
+
+    format: Literal["ex2scene"]
+    version: Count
+    name: Text
+    source: Text
+    instances: list[InstanceMeta]
+    rooms: list[RoomMeta]
+    navmap: NavMeta
 
 
 def _write_member(zf: zipfile.ZipFile, name: str, data: bytes) -> None:
