@@ -303,6 +303,33 @@ def test_submit_names_a_corrupt_results_file(tmp_path, one_record, capsys, conte
     assert not (tmp_path / "x.ex2sub").exists()
 
 
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda m: [m], "holds a JSON array, not ex2-bench run metadata"),
+    (lambda m: m["episode_set"].update(checksum=7), "field 'episode_set.checksum' is 7; expected a string"),
+    (lambda m: m.pop("episode_set") and None, "field 'episode_set' is missing"),
+    (lambda m: m.update(steps="40"), "field 'steps' is '40'; expected an integer"),
+    (lambda m: m["agent_options"].update(x=json.loads("[" * 80 + "]" * 80)), "nested too deeply"),
+])
+def test_submit_and_resume_name_a_malformed_run_json(tmp_path, one_record, capsys, edit, message):
+    from ex2_gym.evaluation.cli import main as bench
+
+    run = one_record.parent.parent
+    meta = json.loads((run / "run.json").read_text())
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "records").symlink_to(run / "records", target_is_directory=True)
+    changed = edit(meta)
+    text = json.dumps(meta if changed is None else changed)
+    (tmp_path / "run" / "run.json").write_text(text)
+    for argv in (["submit", str(tmp_path / "run"), "-o", str(tmp_path / "x.ex2sub"), "--name", "x"],
+                 ["--agent", "baselines.random", "--split", "mini", "--out", str(tmp_path / "run")]):
+        with pytest.raises(SystemExit) as stop:
+            bench(argv)
+        err = capsys.readouterr().err
+        assert stop.value.code == 2 and f"{tmp_path / 'run' / 'run.json'}: " in err and message in err, (argv, err)
+        assert "Traceback" not in err and err.count("\n") == 1
+    assert (tmp_path / "run" / "run.json").read_text() == text and not (tmp_path / "x.ex2sub").exists()
+
+
 @pytest.mark.parametrize(("content", "message"), [
     ("[]", "holds a JSON array, not a training run's run.json"),
     ('{"args": 5', "not valid JSON"),

@@ -125,14 +125,11 @@ def _check_run_folder(out: Path, run_meta: dict[str, Any]) -> None:
     if not meta_path.exists():
         meta_path.write_text(json.dumps(run_meta, indent=1) + "\n")
         return
-    try:
-        old = json.loads(meta_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise UsageError(f"{meta_path}: corrupt run metadata ({exc}); delete it to continue the run (the records "
-                         "beside it are checked against this run and kept)") from None
-    if not isinstance(old, dict) or old != run_meta:
-        if not isinstance(old, dict) or "agent" not in old or not isinstance(old.get("episode_set"), dict):
-            raise UsageError(f"{meta_path}: not ex2-bench run metadata; pass another --out")
+    from ex2_gym.evaluation.records import read_run_metadata
+
+    old = read_run_metadata(meta_path, UsageError, "; delete it to continue the run (the records beside it are "
+                            "checked against this run and kept), or pass another --out")
+    if old != run_meta:
         raise UsageError(f"{out} holds a run of {old['agent']} on {old['episode_set']['name']} with other "
                          "settings; pass another --out")
 

@@ -234,6 +234,37 @@ def read_run_records(out: Path, episode_ids: list[str], command: str) -> list[di
     return [read_record(p) for p in paths]
 
 
+class SetRef(Document):
+    """The episode set a run ran: its name and checksum."""
+
+    name: NonEmptyStr
+    checksum: NonEmptyStr
+
+
+class RunMetadata(Document):
+    """``<out>/run.json``: what ``ex2-bench`` ran into a folder (the agent and its options, the
+    set, the steps and resolution, the captioner and speaker period when given). A run resumes
+    only into a folder whose metadata equals its own."""
+
+    agent: NonEmptyStr
+    agent_options: dict[str, Any]
+    episode_set: SetRef
+    steps: Positive
+    resolution: Positive
+
+
+def read_run_metadata(path: Path, error: type[Exception], fix: str) -> dict[str, Any]:
+    """``path`` (a run's ``run.json``) read and checked as :class:`RunMetadata`; a missing,
+    unreadable or malformed file is ``error`` naming it, with ``fix``."""
+    try:
+        text = path.read_bytes()
+    except OSError as exc:
+        raise error(f"{path}: cannot read it ({exc.strerror}){fix}") from None
+    doc = parse_json(text, str(path), error, fix)
+    validate(RunMetadata, doc, str(path), error, fix, what="ex2-bench run metadata")
+    return dict(doc)
+
+
 def write_record(path: Path, doc: dict[str, Any]) -> None:
     import os
 

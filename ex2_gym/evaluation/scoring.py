@@ -68,7 +68,7 @@ def _run_results(path: Path) -> RunResults:
 def submit_main(argv: list[str]) -> int:
     from ex2_gym.evaluation.arguments import SAFE_NAME
     from ex2_gym.evaluation.episodes import EpisodeSetError
-    from ex2_gym.evaluation.records import EpisodeRecordError, read_record, record_path
+    from ex2_gym.evaluation.records import EpisodeRecordError, read_record, read_run_metadata, record_path
     from ex2_gym.evaluation.submission import SubmissionError, pack, write_submission
 
     parser = argparse.ArgumentParser(prog="ex2-bench submit",
@@ -86,10 +86,10 @@ def submit_main(argv: list[str]) -> int:
     if not meta_path.is_file():
         return _fail(parser, f"{args.run}: not an ex2-bench run folder (no run.json); pass the --out of a run")
     try:
-        meta = json.loads(meta_path.read_text())
-        set_name = meta["episode_set"]["name"]
-    except (json.JSONDecodeError, KeyError, TypeError) as exc:
-        return _fail(parser, f"{meta_path}: corrupt run metadata ({exc}); run the benchmark again into a new --out")
+        meta = read_run_metadata(meta_path, SubmissionError, "; run the benchmark again into a new --out")
+    except SubmissionError as exc:
+        return _fail(parser, str(exc))
+    set_name = meta["episode_set"]["name"]
     if args.output.suffix != ".ex2sub":
         return _fail(parser, f"-o {str(args.output)!r}: a submission file ends in .ex2sub, e.g. -o my-agent.ex2sub")
     if args.output.is_dir():
