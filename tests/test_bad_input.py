@@ -486,6 +486,7 @@ def _clis():
             "ex2-scene preview -o": (scene, ["preview", "test/00", "-o", "{out}/p.png"]),
             "ex2-preview -o": (preview, ["test/00", "-o", "{out}/p.png"]),
             "ex2-score-captions -o": (score_captions, ["{records}", "-o", "{out}"]),
+            "ex2-bench submit -o": (bench, ["submit", "{run}", "-o", "{out}"]),
             "ex2-captions export -o": (captions, ["export", "--layers", "1", "-o", "{out}"]),
             "ex2-train --export": (train, ["--agent", "ex2", "--export", "{out}", "--out", "{run}"])}
 
@@ -495,7 +496,8 @@ _FOLDER_OUTPUTS = ("ex2-bench --out", "ex2-scene preview -o", "ex2-preview -o") 
 
 @pytest.mark.parametrize(("command", "where"), [
     (command, where) for command in ("ex2-bench --out", "ex2-scene episodes -o", "ex2-scene preview -o",
-                                     "ex2-preview -o", "ex2-score-captions -o", "ex2-captions export -o",
+                                     "ex2-preview -o", "ex2-score-captions -o", "ex2-bench submit -o",
+                                     "ex2-captions export -o",
                                      "ex2-train --export")
     for where in ("a folder", "under a file", "a name of 300 characters")
     if not (where == "a folder" and command in _FOLDER_OUTPUTS)])

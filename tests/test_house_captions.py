@@ -119,7 +119,7 @@ def test_the_dataset_file_is_checked(tmp_path):
 
 
 @pytest.mark.parametrize("edit, message", [
-    (lambda v: v.update(pose=[0.0, float("nan"), 0.0]), r"field 'splits\.val\[0\]\.pose\[1\]' is nan; expected a finite"),
+    (lambda v: v.update(pose=[0.0, float("nan"), 0.0]), r"'splits\.val\[0\]\.pose\[1\]' is nan; expected a finite"),
     (lambda v: v.update(house="test/99"), r"'splits\.val\[0\]\.house' is 'test/99': expected a procedural house"),
     (lambda v: v.update(references=[]), r"'splits\.val\[0\]\.references' .*expected a non-empty list"),
     (lambda v: v["references"].append("a chair \ud800"), r"'splits\.val\[0\]\.references\[1\]' .*lone surrogate"),

@@ -70,6 +70,7 @@ def submit_main(argv: list[str]) -> int:
     from ex2_gym.evaluation.episodes import EpisodeSetError
     from ex2_gym.evaluation.records import EpisodeRecordError, read_record, read_run_metadata, record_path
     from ex2_gym.evaluation.submission import SubmissionError, pack, write_submission
+    from ex2_gym.paths import output_file_problem
 
     parser = argparse.ArgumentParser(prog="ex2-bench submit",
                                      description="Pack a finished ex2-bench run into a leaderboard submission.")
@@ -82,6 +83,11 @@ def submit_main(argv: list[str]) -> int:
     parser.add_argument("--no-claims", action="store_true",
                         help="leave out the run's poses and scores (they are recomputed by the replay anyway)")
     args = parser.parse_args(argv)
+    problem = output_file_problem(args.output)
+    if problem:
+        return _fail(parser, problem)
+    if args.output.suffix != ".ex2sub":
+        return _fail(parser, f"-o {str(args.output)!r}: a submission file ends in .ex2sub, e.g. -o my-agent.ex2sub")
     meta_path = args.run / "run.json"
     if not meta_path.is_file():
         return _fail(parser, f"{args.run}: not an ex2-bench run folder (no run.json); pass the --out of a run")
@@ -90,10 +96,6 @@ def submit_main(argv: list[str]) -> int:
     except SubmissionError as exc:
         return _fail(parser, str(exc))
     set_name = meta["episode_set"]["name"]
-    if args.output.suffix != ".ex2sub":
-        return _fail(parser, f"-o {str(args.output)!r}: a submission file ends in .ex2sub, e.g. -o my-agent.ex2sub")
-    if args.output.is_dir():
-        return _fail(parser, f"-o {str(args.output)!r} is a folder; name the file to write, e.g. -o my-agent.ex2sub")
     try:
         results = _run_results(args.run / "results.json")
     except SubmissionError as exc:
