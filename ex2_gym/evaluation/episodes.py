@@ -299,6 +299,15 @@ def check_episode_set(doc: Any, where: str) -> list[Episode]:
         bad = next((e.scene for e in episodes if Path(e.scene).is_absolute() or "\\" in e.scene), None)
         if bad is not None:
             raise EpisodeSetError(f"{where}: scene {bad!r} must be a path relative to the scene root")
+    if str(doc.get("generator", "")).startswith("procedural-"):
+        from ex2_gym.scenes import SPLITS, house_names
+
+        houses = {h for split in SPLITS for h in house_names(split)}
+        at = next((i for i, e in enumerate(episodes) if e.scene not in houses), None)
+        if at is not None:
+            raise EpisodeSetError(f"{where}: field 'episodes[{at}].scene' is {episodes[at].scene!r:.60}: not a "
+                                  f"procedural house ({', '.join(f'{s}/00..{n - 1:02d}' for s, n in SPLITS.items())}"
+                                  "); restore the file or draw a new set")
     return episodes
 
 
