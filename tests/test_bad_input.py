@@ -43,6 +43,20 @@ def test_episode_set_fields_are_strictly_typed(tmp_path, edit, message):
     assert str(err.value).startswith("my-set.json: ") and message in str(err.value)
 
 
+@pytest.mark.parametrize(("field", "value", "message"), [
+    ("generator", {}, "field 'generator' is an object; expected a string"),
+    ("scene_options", [1], "field 'scene_options' is a list of 1; expected an object"),
+    ("scene_paths", "absolute", "field 'scene_paths' is 'absolute'; expected 'relative'"),
+    ("seed", 2.5, "field 'seed' is 2.5; expected an integer"),
+])
+def test_episode_set_header_fields_are_typed(field, value, message):
+    doc, _ = load_episode_set("mini")
+    body = {k: v for k, v in doc.items() if k not in ("format", "version", "checksum")} | {field: value}
+    with pytest.raises(EpisodeSetError) as err:
+        check_episode_set(json.loads(json.dumps(finish_set(body))), "my-set.json")
+    assert str(err.value).startswith("my-set.json: ") and message in str(err.value)
+
+
 def test_an_output_never_replaces_an_input(tmp_path, capsys):
     from ex2_gym.evaluation.cli import main as bench
     from ex2_gym.metrics.cli import main as score_captions

@@ -274,6 +274,11 @@ class EpisodeSetDocument(Document):
     steps: Positive  # steps per episode (the standard sets use 1000)
     episodes: Annotated[list[SetEpisode], Field(min_length=1)]
     checksum: str
+    seed: int | None = None  # what the starts were drawn from
+    generator: NonEmptyStr | None = None  # procedural-v<N> or datasets-v<N>
+    scene_format: NonEmptyStr | None = None  # how a dataset set's scenes load
+    scene_options: dict[str, Any] | None = None
+    scene_paths: Literal["relative"] | None = None
 
     @field_validator("name")
     @classmethod
