@@ -39,7 +39,7 @@ from typing import Annotated, Any, Final, Literal
 from pydantic import Field, field_validator
 
 from ex2_gym.evaluation.episodes import Episode
-from ex2_gym.schema import Document, Positive, json_type, validate
+from ex2_gym.schema import Document, Positive, Text, json_type, validate
 
 SUBMISSION_FORMAT: Final[str] = "ex2-submission"
 SUBMISSION_VERSION: Final[int] = 1
@@ -143,9 +143,9 @@ class SubmittedAgent(Document):
     """``agent``: the submitter's declarations, and the spec and options the run used."""
 
     name: str
-    spec: str
+    spec: Text
     options: dict[str, Any]
-    description: str = ""
+    description: Text = ""
     track: Literal["standard", "privileged"]
 
     @field_validator("name")
@@ -197,11 +197,19 @@ class SubmittedSet(Document):
     checksum: str
 
 
+class SubmittedPackage(Document):
+    """``package``: the ex2-gym that packed the run."""
+
+    name: Text
+    version: Text
+
+
 class Submission(Document):
     """A submission file (the module docstring gives the format)."""
 
     format: Literal["ex2-submission"]
     version: Positive
+    package: SubmittedPackage | None = None
     agent: SubmittedAgent
     episode_set: SubmittedSet
     steps: Positive
