@@ -103,6 +103,25 @@ def test_an_ablation_beside_an_export_of_another_schedule_keeps_travelling(tmp_p
         assert kept.exists() == carried, manifest
 
 
+def test_an_ablation_with_its_own_export_stops_travelling(tmp_path):
+    """The finished coco-epochs 3-layer run exported as captioner-L3-coco-epochs.pt (manifest:
+    coco-epochs) is not carried, though captioner-L3.pt beside it is another schedule's."""
+    checkpoints = tmp_path / "baselines" / "checkpoints"
+    checkpoints.mkdir(parents=True)
+    shutil.copy(SCRIPT, checkpoints / "in_training.sh")
+    run = tmp_path / "runs" / "captions" / "captioner-L3"
+    run.mkdir(parents=True)
+    (run / "checkpoint.pt").write_bytes(b"ablation, finished")
+    (run / "run.json").write_text(_schedule_run("coco-epochs"))
+    (checkpoints / "captioner-L3.pt").write_bytes(b"the scaled-warm-up model")
+    (checkpoints / "captioner-L3.json").write_text(_schedule_manifest("scaled-warmup"))
+    (checkpoints / "captioner-L3-coco-epochs.json").write_text(_schedule_manifest("coco-epochs"))
+    kept = checkpoints / "in-training" / "captions" / "captioner-L3" / "checkpoint.pt"
+    assert _run(tmp_path, "save", "captions").returncode == 0 and kept.exists()  # its weights are not here
+    (checkpoints / "captioner-L3-coco-epochs.pt").write_bytes(b"the ablation's export")
+    assert _run(tmp_path, "save", "captions").returncode == 0 and not kept.exists()
+
+
 def test_save_takes_the_named_runs_only(tmp_path):
     checkpoints = tmp_path / "baselines" / "checkpoints"
     checkpoints.mkdir(parents=True)

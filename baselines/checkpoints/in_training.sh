@@ -5,10 +5,10 @@
 # the start of the next `restore` copies it back into runs/; rerunning the same training command
 # then resumes where it stopped. Files that the trainings recompute (the captioner's regions.pt)
 # are left out, and so is a finished backbone's training checkpoint (its backbone.pt is what
-# the later phases read), and so is a captioner whose export is shipped (captioner-L<N>: the
-# baselines/checkpoints/captioner-L<N>.pt beside it is its result, when that export's manifest
-# names the run's --lr-schedule; an ablation under another schedule keeps travelling), and so is a file over
-# MAX_BYTES. A captioner's checkpoint over PACK_BYTES (in the middle of a phase it holds Adam's
+# the later phases read), and so is a captioner whose export is here (captioner-L<N>: the
+# baselines/checkpoints/captioner-L<N>.pt or an ablation's captioner-L<N>-<what>.pt is its result,
+# when that export's manifest names the run's --lr-schedule; a run under another schedule keeps
+# travelling), and so is a file over MAX_BYTES. A captioner's checkpoint over PACK_BYTES (in the middle of a phase it holds Adam's
 # moments, 540 MB for 6 layers) travels packed instead, and its training resumes from that
 # (baselines/captioners/training.py: pack_checkpoint). A finished policy training
 # leaves RUNS when its export is shipped. A run folder already in runs/ is never overwritten
@@ -26,16 +26,22 @@ PACK_BYTES=${PACK_BYTES:-100000000}
 # (coverage.pt), v3-ex2-novelty-rgbd (ex2-novelty.pt), v3-ex2-rgbd, v3-curiosity-rgbd, v3-curiosity-rgb,
 # v3-curiosity-depth (ex2.pt, curiosity-<modality>.pt)
 read -ra RUNS <<< "${IN_TRAINING_RUNS:-captions}"
-exported() {  # exported RUN_DIR N: captioner-L<N>.pt is this run's export (same schedule as its manifest)
-  [ -f "baselines/checkpoints/captioner-L$2.pt" ] || return 1
-  python - "$1/run.json" "baselines/checkpoints/captioner-L$2.json" <<'PY'
-import json, sys
+exported() {  # exported RUN_DIR N: an export beside it (captioner-L<N>.pt, or an ablation's
+  # captioner-L<N>-<what>.pt) has a manifest naming the run's own schedule
+  python - "$1/run.json" baselines/checkpoints/captioner-L"$2".json baselines/checkpoints/captioner-L"$2"-*.json <<'PY'
+import json, os, sys
 try:
     run = json.load(open(sys.argv[1]))["args"].get("lr_schedule")
-    shipped = json.load(open(sys.argv[2]))["training"].get("lr_schedule")
 except (OSError, ValueError, KeyError, TypeError, AttributeError):
     sys.exit(1)  # unsure: carry the run
-sys.exit(0 if run == shipped else 1)
+for manifest in sys.argv[2:]:
+    try:
+        shipped = json.load(open(manifest))["training"].get("lr_schedule")
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        continue  # unreadable: not this run's export
+    if shipped == run and os.path.isfile(manifest[: -len(".json")] + ".pt"):
+        sys.exit(0)
+sys.exit(1)
 PY
 }
 copy() {  # copy FROM TO: the folder's files, less what is recomputed or half-written
