@@ -34,6 +34,7 @@ def _set_with(edit):
     (lambda e: e.update(scene=""), "field 'episodes[1].scene' is ''; expected a non-empty string"),
     (lambda e: e.update(scene="test/99"), "field 'episodes[1].scene' is 'test/99': not a procedural house (train/00"),
     (lambda e: e.update(scene="x" * 1000), "field 'episodes[1].scene' is 'xxxxxxxx"),
+    (lambda e: e.update(id="é" * 100), "field 'episodes[1].id' is 'éééé"),
     (lambda e: e.pop("id"), "field 'episodes[1].id' is missing"),
 ])
 def test_episode_set_fields_are_strictly_typed(tmp_path, edit, message):

@@ -250,6 +250,17 @@ class SetEpisode(Document):
     start: Annotated[list[Finite], Field(min_length=3, max_length=3)]  # [x, y, yaw]: m, m, rad
     seed: Annotated[int, Field(ge=0, lt=2**32)]  # seeds the agent's reset
 
+    @field_validator("id")
+    @classmethod
+    def _file_name(cls, episode_id: str) -> str:
+        from urllib.parse import quote
+
+        escaped = len(quote(episode_id, safe="-_.#")) + len(".json")
+        if escaped > 255:
+            raise ValueError(f"too long: it names the episode's record file, which would be {escaped} characters "
+                             "(at most 255)")
+        return episode_id
+
     @field_validator("start", mode="before")
     @classmethod
     def _three(cls, start: Any) -> Any:
