@@ -215,7 +215,7 @@ def damaged_bytes(data: bytes, rng: random.Random) -> Iterator[tuple[str, bytes]
     yield "empty file", b""
     yield "random bytes", rng.randbytes(rng.randrange(1, 4096))
     yield "gzip of random bytes", gzip.compress(rng.randbytes(200))
-    yield "UTF-16 text", data.decode("latin-1").encode("utf-16")
+    yield "UTF-16 text", data.decode("latin-1").encode("utf-16")  # JSON allows it: a reader may accept it
 
 
 # ---- the sweep ---------------------------------------------------------------------------------
@@ -327,7 +327,8 @@ def cases(base: dict[str, Path], work: Path, rng: random.Random, per_format: int
     for what, data in damaged_bytes(base["set"].read_bytes(), rng):
         path = fresh(".json")
         path.write_bytes(data)
-        yield Case("episode set", what, [*bench, "--split", str(path), "--out", str(fresh())], [path])
+        yield Case("episode set", what, [*bench, "--split", str(path), "--out", str(fresh())], [path],
+                   may_work=what == "UTF-16 text")
     # submissions: replayed by ex2-bench score
     sub = json.loads(gzip.decompress(base["sub"].read_bytes()))
     score = ["ex2-bench", "score", "--split", str(base["set"])]
@@ -338,7 +339,8 @@ def cases(base: dict[str, Path], work: Path, rng: random.Random, per_format: int
     for what, data in damaged_bytes(base["sub"].read_bytes(), rng):
         path = fresh(".ex2sub")
         path.write_bytes(data)
-        yield Case("submission", what, [*score, str(path), "--out", str(fresh())], [path])
+        yield Case("submission", what, [*score, str(path), "--out", str(fresh())], [path],
+                   may_work=what == "UTF-16 text")
     # episode records read back on resume
     records = sorted((base["run"] / "records").glob("*.json"))
     record = json.loads(records[0].read_text())
@@ -358,7 +360,7 @@ def cases(base: dict[str, Path], work: Path, rng: random.Random, per_format: int
     for what, data in damaged_bytes(base["speech"].read_bytes(), rng):
         path = fresh(".json")
         path.write_bytes(data)
-        yield Case("speech records", what, ["ex2-score-captions", str(path)], [path])
+        yield Case("speech records", what, ["ex2-score-captions", str(path)], [path], may_work=what == "UTF-16 text")
     # checkpoints and run.json of ex2-train, captioner weights
     for what, data in damaged_bytes(Path("baselines/checkpoints/coverage.pt").read_bytes(), rng):
         path = fresh(".pt")
@@ -382,10 +384,11 @@ def argument_cases(base: dict[str, Path], fresh: Callable[[str], Path], rng: ran
     for value in ("-1", "nan", "abc", "inf"):
         yield Case("argument", f"--step-timeout {value!r}", [*bench, "--step-timeout", value, "--out", str(fresh(""))])
     for opt in ("deterministic=maybe", "deterministic=False", "modality=thermal", "checkpoint=/", "speed=3",
-                "=1", "deterministic", "device=gpu7"):
+                "=1", "deterministic", "device=gpu7", "deterministic=1"):
         yield Case("argument", f"--agent-option {opt}", ["ex2-bench", "--agent", "baselines.curiosity",
                                                           "--agent-option", opt, "--split", s, "--episodes", "1",
-                                                          "--out", str(fresh(""))])
+                                                          "--out", str(fresh(""))],
+                   may_work=opt == "deterministic=False")  # true and false in any case are booleans
     for opt in ("layers=7", "beam=0", "beam=-2", "layers=two", "checkpoint=/nonexistent.pt"):
         yield Case("argument", f"--captioner-option {opt}", [*bench, "--captioner", "baselines.captioners.transformer",
                                                               "--captioner-option", opt, "--out", str(fresh(""))])

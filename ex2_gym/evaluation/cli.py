@@ -182,6 +182,9 @@ def _run(args: argparse.Namespace) -> int:
         track = "privileged" if is_privileged(agent) else "standard"
     except (ValueError, EpisodeSetError, AgentLoadError) as exc:
         raise UsageError(str(exc)) from None
+    if args.speaker_period > doc["steps"]:
+        raise UsageError(f"--speaker-period {args.speaker_period}: the speaker would never decide in the set's "
+                         f"{doc['steps']}-step episodes; pass at most {doc['steps']} (the paper's window is 20)")
     all_episodes = episodes
     if args.episodes:
         episodes = round_robin(episodes)[: args.episodes]

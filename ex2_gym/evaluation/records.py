@@ -33,7 +33,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, Final, Literal
 
-from pydantic import Field, model_validator
+from pydantic import AfterValidator, Field, model_validator
 
 from ex2_gym.schema import (
     Count,
@@ -54,7 +54,18 @@ RECORD_VERSION: Final[int] = 3
 MAX_NEW_AREA: Final[float] = 1e6
 _FIX: Final[str] = "; delete the file to run that episode again"
 
-Pose = Annotated[list[Finite], Field(min_length=3, max_length=3)]  # [x, y, yaw]
+#: The farthest a recorded position may lie from the scene's origin (m): an episode set's start
+#: bound, far beyond any navigable map (at most 200 m across).
+MAX_COORDINATE: Final[float] = 1e4
+
+
+def _in_scene(pose: list[float]) -> list[float]:
+    if max(abs(pose[0]), abs(pose[1])) > MAX_COORDINATE:
+        raise ValueError(f"expected a position within {MAX_COORDINATE:g} m of the scene's origin")
+    return pose
+
+
+Pose = Annotated[list[Finite], Field(min_length=3, max_length=3), AfterValidator(_in_scene)]  # [x, y, yaw]
 
 
 class Decision(Document):
@@ -62,8 +73,8 @@ class Decision(Document):
     with a captioner the caption and the category fractions of its view."""
 
     step: Positive
-    objects: Count
-    depth: Finite
+    objects: Count  # at most the episode's objects_total
+    depth: Fraction  # D: the mean depth over the 10 m clip
     text: Text | None = None
     category_fractions: dict[str, Fraction] | None = None
 
@@ -121,6 +132,9 @@ class EpisodeRecord(Document):
         for k, d in enumerate(self.decisions):
             if d.step > self.steps:
                 raise ValueError(f"decisions[{k}].step is {d.step}; expected a step in 1..{self.steps}")
+            if d.objects > self.objects_total:
+                raise ValueError(f"decisions[{k}].objects is {d.objects}; the house holds {self.objects_total} "
+                                 "objects of the speaker's categories ('objects_total')")
             if captioned and (d.text is None or d.category_fractions is None):
                 raise ValueError(f"decisions[{k}] needs 'text' and 'category_fractions' (the run has a captioner)")
             if d.category_fractions is not None and sum(d.category_fractions.values()) > 1.0 + 1e-3:
