@@ -95,6 +95,8 @@ def _number_problem(args: Args) -> str | None:
     for name in ("steps", "n_envs", "n_steps", "n_epochs", "batch_size", "checkpoint_every", "resolution"):
         if getattr(args, name) <= 0:
             return f"--{name.replace('_', '-')} {getattr(args, name)}: expected a positive integer"
+    if not 8 <= args.resolution <= 2048:
+        return f"--resolution {args.resolution}: expected an image side of 8 to 2048 pixels (the recipes use 84)"
     if not 0.0 < args.gamma <= 1.0:
         return f"--gamma {args.gamma}: expected a discount in (0, 1]"
     if not (math.isfinite(args.learning_rate) and args.learning_rate > 0):

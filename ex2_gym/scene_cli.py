@@ -191,10 +191,13 @@ def _episodes(args: argparse.Namespace, fail: Any) -> int:
         return fail(f"{args.out} exists; an episode set is never overwritten (pass another -o)")
     from ex2_gym.evaluation.episodes import SET_NAME
 
+    if args.name == "":
+        return fail("--name '': pass the set's name, or leave --name out to name it after the file "
+                    f"({args.out.stem!r})")
     set_name = args.name or args.out.stem
     if not SET_NAME.fullmatch(set_name):
-        return fail(f"--name {set_name!r}: a set's name names output folders, so it must use letters, digits, '.', "
-                    "'_' and '-' only (e.g. --name my-scans)")
+        return fail(f"--name {set_name!r:.60}: a set's name names output folders, so it must be at most 100 letters, "
+                    "digits, '.', '_' and '-' (e.g. --name my-scans)")
     names = [n for s in args.scenes for n in resolve_scene_names(s, args.format)]
     doc = draw_scene_episodes(set_name, names, args.per_scene, args.seed, args.steps,
                               format=args.format, scene_options=_options(args), scene_root=args.scene_root)

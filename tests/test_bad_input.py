@@ -216,6 +216,7 @@ def test_a_worker_that_dies_is_reported_with_how_it_ended(tmp_path, monkeypatch,
 @pytest.mark.parametrize(("args", "message"), [
     (["--gamma", "2"], "--gamma 2.0: expected a discount in (0, 1]"),
     (["--warmup-steps", "-5"], "--warmup-steps -5: expected a number of steps >= 0"),
+    (["--resolution", "3"], "--resolution 3: expected an image side of 8 to 2048 pixels"),
     (["--curiosity-options", "penalty=nan"], "'nan' is not a finite number"),
     (["--learning-rate", "inf"], "--learning-rate inf: expected a positive step size"),
 ])
@@ -233,6 +234,11 @@ def test_a_set_is_never_written_under_a_name_its_readers_refuse(tmp_path, capsys
 
     assert scene(["episodes", "test/00", "--name", "../../x", "-o", str(tmp_path / "x.json")]) == 2
     assert "--name '../../x': a set's name names output folders" in capsys.readouterr().err
+    assert scene(["episodes", "test/00", "--name", "n" * 101, "-o", str(tmp_path / "x.json")]) == 2
+    assert "must be at most 100 letters" in capsys.readouterr().err
+    assert scene(["episodes", "test/00", "--name", "", "-o", str(tmp_path / "x.json")]) == 2
+    assert "--name '': pass the set's name, or leave --name out to name it after the file ('x')" in \
+        capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
     with pytest.raises(EpisodeSetError, match="set name 'a/b'"):
         draw_episode_set("a/b", "val", per_house=1, houses=1, seed=0, steps=10)

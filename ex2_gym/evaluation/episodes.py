@@ -47,7 +47,7 @@ EPISODE_SET_FORMAT: Final[str] = "ex2-episode-set"
 EPISODE_SET_VERSION: Final[int] = 2
 #: Where :func:`main` writes the shipped sets (the package's own folder, in a checkout).
 #: What a set's name may be: it names output folders (``bench-runs/<agent>-<set>``).
-SET_NAME: Final[re.Pattern[str]] = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
+SET_NAME: Final[re.Pattern[str]] = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}")
 SETS_DIR: Final[Path] = Path(__file__).resolve().parent / "sets"
 SCENE_ROOT_ENV: Final[str] = "EX2_SCENE_ROOT"
 
@@ -90,8 +90,8 @@ def finish_set(doc: dict[str, Any]) -> dict[str, Any]:
     """``doc`` with its checksum, the keys in file order; its name is checked as readers check it."""
     name = doc.get("name")
     if not isinstance(name, str) or not SET_NAME.fullmatch(name):
-        raise EpisodeSetError(f"set name {name!r}: it names output folders, so it must use letters, digits, '.', "
-                              "'_' and '-' only")
+        raise EpisodeSetError(f"set name {name!r:.60}: it names output folders, so it must be at most 100 "
+                              "letters, digits, '.', '_' and '-'")
     doc = {"format": EPISODE_SET_FORMAT, "version": EPISODE_SET_VERSION, **doc}
     doc["checksum"] = set_checksum(doc)
     episodes = doc.pop("episodes")
@@ -295,7 +295,7 @@ class EpisodeSetDocument(Document):
     @classmethod
     def _safe_name(cls, name: str) -> str:
         if not SET_NAME.fullmatch(name):
-            raise ValueError("it names output folders, so it must use letters, digits, '.', '_' and '-' only "
+            raise ValueError("it names output folders, so it must be at most 100 letters, digits, '.', '_' and '-' "
                              "(draw the set again with such a name)")
         return name
 
