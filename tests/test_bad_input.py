@@ -210,7 +210,9 @@ def test_a_worker_that_dies_is_reported_with_how_it_ended(tmp_path, monkeypatch,
     err = capsys.readouterr().err
     # the exit code is named when the pool still lists the dead process (it may have dropped it)
     assert stop.value.code == 2 and "a worker process of agent 'dying_agent' died" in err
-    assert "before any episode finished" in err and ("(exit code 7)" in err or ") before" not in err)
+    assert " at step 2 of episode(s) " in err and "no episode had finished" in err
+    assert "(exit code 7)" in err or "died at step" in err
+    assert "Traceback" not in err and err.count("ex2-bench: error:") == 1 and err.endswith("to resume\n")
 
 
 @pytest.mark.parametrize(("args", "message"), [

@@ -190,10 +190,13 @@ def _die_with_parent() -> None:
     threading.Thread(target=watch, daemon=True, name="ex2-die-with-parent").start()
 
 
-def _init_worker(spec: RunSpec) -> None:
+def _init_worker(spec: RunSpec, progress: Any = None) -> None:
     """Build what a worker keeps between batches; a failure is kept and raised by the first
-    batch (:func:`run_batch`), so its cause reaches the user instead of a broken pool."""
+    batch (:func:`run_batch`), so its cause reaches the user instead of a broken pool.
+    ``progress``: a queue the worker tells which episodes it is at (:func:`_report`), so that
+    the driver can say where a worker that died was."""
     _die_with_parent()
+    _worker["progress"] = progress
     try:
         _start_worker(spec)
     except Exception as exc:
@@ -436,6 +439,7 @@ def run_batch(episodes: list[Episode], out: Path | None) -> list[dict[str, Any]]
     captioner = _worker["captioner"]
     with StepAlarm(0 if replay is not None else spec.step_timeout) as alarm:  # a replay calls no agent
         for t in range(spec.steps):
+            _report(ids, t)
             with alarm.limit(f"agent {spec.agent!r}'s act() at step {t} of {ids}"):
                 acts = _actions(t, eps, agents, spec, batched, privileged)
             for e, a in zip(eps, acts):
@@ -454,6 +458,13 @@ def run_batch(episodes: list[Episode], out: Path | None) -> list[dict[str, Any]]
             write_record(record_path(out, ep.id), doc)
         summaries.append(summary)
     return summaries
+
+
+def _report(ids: str, step: int) -> None:
+    """Tell the driver (when it listens) that this worker is at ``step`` of episodes ``ids``."""
+    queue = _worker.get("progress")
+    if queue is not None:
+        queue.put((os.getpid(), ids, step))
 
 
 def run_episode(episode: Episode, out: Path) -> dict[str, Any]:
@@ -491,8 +502,10 @@ def run_episodes(spec: RunSpec, episodes: list[Episode], out: Path, workers: int
     from concurrent.futures.process import BrokenProcessPool
 
     os.environ["OMP_NUM_THREADS"] = "1"  # inherited by the spawned workers
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
-                               initializer=_init_worker, initargs=(spec,))
+    context = get_context("spawn")
+    progress = _Progress(context)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker,
+                               initargs=(spec, progress.queue))
     finished = False
     try:
         jobs = {pool.submit(run_batch, b, out): b for b in batches(episodes, batch)}
@@ -501,13 +514,14 @@ def run_episodes(spec: RunSpec, episodes: list[Episode], out: Path, workers: int
             try:
                 summaries = fut.result()
             except BrokenProcessPool:
-                raise EpisodeFailedError(_died(spec, pool, done, out)) from None
+                raise EpisodeFailedError(_died(spec, pool, done, out, progress)) from None
             except Exception as exc:  # the first failing batch stops the run; finished records stay
                 raise _failed(spec, jobs[fut], out, exc) from None
             done += len(summaries)
             yield from summaries
         finished = True
     finally:
+        progress.close()
         if finished:
             pool.shutdown(wait=True)
         else:  # a failure or an interrupt: drop the queued batches and stop the running ones
@@ -517,28 +531,76 @@ def run_episodes(spec: RunSpec, episodes: list[Episode], out: Path, workers: int
                 proc.terminate()
 
 
-def _died(spec: RunSpec, pool: ProcessPoolExecutor, done: int, out: Path) -> str:
+class _Progress:
+    """Where each worker is: workers put ``(pid, episode ids, step)`` on :attr:`queue` at every
+    step (a ``SimpleQueue``: ``put`` writes at once, with no feeder thread that a dying worker
+    would take its last messages with), and a thread of the driver keeps the latest per worker,
+    so that the pipe never fills."""
+
+    def __init__(self, context: Any) -> None:
+        import threading
+
+        self.queue = context.SimpleQueue()
+        self.at: dict[int, tuple[str, int]] = {}
+        self._thread = threading.Thread(target=self._drain, daemon=True)
+        self._thread.start()
+
+    def _drain(self) -> None:
+        while True:
+            try:
+                message = self.queue.get()
+            except Exception:  # a message cut short by a death, or the pipe closed: stop listening
+                return
+            if message is None:
+                return
+            pid, ids, step = message
+            self.at[pid] = (ids, step)
+
+    def close(self) -> None:
+        self.queue.put(None)
+        self._thread.join(timeout=1.0)
+
+    def settled(self) -> dict[int, tuple[str, int]]:
+        """The latest position of each worker, after what is in the pipe has been read."""
+        import time
+
+        time.sleep(0.2)
+        return dict(self.at)
+
+
+def _died(spec: RunSpec, pool: ProcessPoolExecutor, done: int, out: Path, progress: _Progress) -> str:
     """What to say when a worker process died (a crash in native code, ``os._exit``, a kill,
-    running out of memory): how it ended, and whether any episode had finished before."""
+    running out of memory): how it ended, where it was (its episodes and step, from the workers'
+    ``progress``), and whether any episode had finished before."""
     import signal
 
-    codes = []
-    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+    at = progress.settled()
+    deaths = []
+    listed = dict(getattr(pool, "_processes", None) or {})
+    for pid, proc in listed.items():
         proc.join(timeout=0.2)  # the dead one is reaped (its exit code set); the others are not waited for
         if proc.exitcode not in (None, 0):
-            codes.append(proc.exitcode)
-    how = ""
-    if codes:  # the pool terminates the other workers (SIGTERM) once one has died: name the first death
-        code = sorted(codes, key=lambda c: c == -signal.SIGTERM)[0]
+            deaths.append((proc.exitcode == -signal.SIGTERM, proc.exitcode, pid))
+    how = where = ""
+    gone = [pid for pid in at if pid not in listed]  # the pool may already have dropped the dead one
+    if not deaths and len(gone) == 1:
+        where = f" at step {at[gone[0]][1]} of episode(s) {at[gone[0]][0]}"
+    if deaths:  # the pool terminates the other workers (SIGTERM) once one has died: name the first death
+        _, code, pid = sorted(deaths)[0]
         how = f" (killed by {signal.Signals(-code).name})" if code < 0 and -code in signal.valid_signals() else \
             f" (exit code {code})"
-    if done == 0:
+        if pid in at:
+            where = f" at step {at[pid][1]} of episode(s) {at[pid][0]}"
+        elif at or done:
+            where = " before its first episode"
+    if done == 0 and not where:
         return (f"a worker process of agent {spec.agent!r} died{how} before any episode finished: at start-up "
                 "(importing or building the agent or the captioner) or in its first episodes; run one episode "
                 "with --workers 1 to see the cause")
-    return (f"a worker process of agent {spec.agent!r} died{how} in the middle of the run ({done} episodes had "
-            f"finished; their records in {out} are kept): a crash in native code, os._exit, a kill or running out "
-            "of memory; rerun the same command to resume")
+    kept = f"{done} episodes had finished; their records in {out} are kept" if done else "no episode had finished"
+    return (f"a worker process of agent {spec.agent!r} died{how}{where} ({kept}): a crash in native code, "
+            "os._exit, a kill or running out of memory; rerun that episode with --workers 1 to see the cause, "
+            "or the same command to resume")
 
 
 def _cause(exc: BaseException) -> str:
