@@ -81,7 +81,8 @@ def run_case(case: Case, cwd: Path, env: dict[str, str], work: Path) -> dict[str
             try:
                 proc.wait(timeout=delay)
             except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, sig) if sig == signal.SIGKILL else proc.send_signal(sig)
+                # Ctrl-C and kill -9 reach the whole process group (as a terminal's Ctrl-C does); SIGTERM the command
+                os.killpg(proc.pid, sig) if sig != signal.SIGTERM else proc.send_signal(sig)
         out, err = proc.communicate(timeout=case.timeout)
         rc: int | None = proc.returncode
     except subprocess.TimeoutExpired:
@@ -107,7 +108,7 @@ def run_case(case: Case, cwd: Path, env: dict[str, str], work: Path) -> dict[str
         outcome = "works" if case.may_work else "silently wrong"
     else:
         outcome = "clear" if lines and len(lines) <= 2 else "unclear"
-    if case.check and outcome in ("clear", "works"):
+    if case.check and outcome not in ("traceback", "lost file", "temp left"):
         verdict = case.check(result)
         if verdict:
             outcome = verdict
@@ -448,13 +449,13 @@ def fault_cases(base: dict[str, Path], fresh: Callable[[str], Path]) -> Iterator
     long_set = fresh(".json")
     from ex2_gym.evaluation.episodes import draw_episode_set
 
-    long_set.write_text(json.dumps(draw_episode_set("sweep-long", "val", per_house=2, houses=2, seed=3, steps=400)))
+    long_set.write_text(json.dumps(draw_episode_set("sweep-long", "val", per_house=2, houses=2, seed=3, steps=1000)))
     whole = fresh("")
     run = ["ex2-bench", "--agent", "baselines.random", "--split", str(long_set)]
     yield Case("signal", "uninterrupted run (the reference)", [*run, "--out", str(whole)], may_work=True)
     for sig, name in ((signal.SIGINT, "Ctrl-C"), (signal.SIGTERM, "SIGTERM"), (signal.SIGKILL, "kill -9")):
         out = fresh("")
-        yield Case("signal", f"{name} mid-run", [*run, "--out", str(out)], interrupt=(14.0, sig),
+        yield Case("signal", f"{name} mid-run", [*run, "--out", str(out)], interrupt=(9.0, sig),
                    check=_interrupted(sig))
         yield Case("signal", f"resume after {name}: the same records as uninterrupted", [*run, "--out", str(out)],
                    may_work=True, check=_same_records(out, whole))
@@ -462,10 +463,13 @@ def fault_cases(base: dict[str, Path], fresh: Callable[[str], Path]) -> Iterator
 
 def _interrupted(sig: int) -> Callable[[subprocess.CompletedProcess[str]], str | None]:
     def check(proc: subprocess.CompletedProcess[str]) -> str | None:
-        if sig == signal.SIGKILL:
-            return None
+        if sig == signal.SIGKILL:  # nothing can speak after kill -9: what counts is the resume (the next case)
+            return "works" if proc.returncode in (-signal.SIGKILL, 0) else "unclear"
         expected = 130 if sig == signal.SIGINT else 143
-        return None if proc.returncode in (expected, 0) else "unclear"
+        if proc.returncode == 0:
+            return "works"  # it finished before the signal
+        return "clear" if proc.returncode == expected and len(proc.stderr.strip().splitlines()[-1:]) == 1 \
+            and "kept" in proc.stderr else "unclear"
 
     return check
 

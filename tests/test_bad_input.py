@@ -669,3 +669,42 @@ def test_a_folder_given_as_agent_says_it_is_a_folder(tmp_path, capsys):
     res = run_cli(bench, "--agent", "agents", "--split", "mini", "--out", str(tmp_path / "run"), cwd=tmp_path)
     assert res.returncode == 2
     assert "'agents' is a folder, not a module; pass the module's file (--agent agents/NAME.py)" in res.stderr
+
+
+@pytest.mark.parametrize(("sig", "code", "said"), [("SIGINT", 130, "interrupted"),
+                                                   ("SIGTERM", 143, "terminated (SIGTERM)")])
+def test_a_signal_mid_run_is_one_line_and_the_resume_gives_the_same_records(tmp_path, monkeypatch, capsys, sig,
+                                                                            code, said):
+    """Ctrl-C, or SIGTERM from ``kill`` or a batch scheduler, in the middle of an episode: one line,
+    exit 130 or 143, the finished records kept; the same command then resumes to exactly the
+    records of a run that was never stopped."""
+    from ex2_gym.evaluation.cli import main as bench
+    from ex2_gym.evaluation.episodes import draw_episode_set
+
+    agent = f"stopping_agent_{sig.lower()}"  # a module of its own per signal (imports are cached)
+    (tmp_path / f"{agent}.py").write_text(
+        "import os, signal\nfrom pathlib import Path\nimport numpy as np\n\nclass A:\n"
+        "    def reset(self, seed):\n        self.rng, self.seed, self.t = np.random.default_rng(seed), seed, 0\n"
+        "    def act(self, observation, info):\n        self.t += 1\n"
+        "        flag = Path(os.environ['STOP_FLAG'])\n"
+        "        if flag.exists() and self.t == 5 and self.seed == int(flag.read_text()):\n"
+        "            flag.unlink()\n"
+        f"            os.kill(os.getpid(), signal.{sig})\n"
+        "        return int(self.rng.integers(3))\n\ndef make_agent():\n    return A()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    set_doc = draw_episode_set("sig", "val", per_house=1, houses=2, seed=4, steps=30)
+    (tmp_path / "set.json").write_text(json.dumps(set_doc))
+    flag = tmp_path / "stop"
+    monkeypatch.setenv("STOP_FLAG", str(flag))
+    argv = ["--agent", agent, "--split", str(tmp_path / "set.json"), "--batch", "1"]
+    assert bench([*argv, "--out", str(tmp_path / "whole")]) == 0
+    flag.write_text(str(set_doc["episodes"][1]["seed"]))  # stop in the second episode
+    capsys.readouterr()
+    assert bench([*argv, "--out", str(tmp_path / "stopped")]) == code
+    err = capsys.readouterr().err
+    assert f"ex2-bench: {said}; the episode records written so far are kept" in err and "Traceback" not in err
+    records = sorted(p.name for p in (tmp_path / "stopped" / "records").glob("*.json"))
+    assert len(records) == 1 and not list(tmp_path.glob("stopped/**/*.tmp*"))
+    assert bench([*argv, "--out", str(tmp_path / "stopped")]) == 0
+    for path in (tmp_path / "whole" / "records").glob("*.json"):
+        assert path.read_bytes() == (tmp_path / "stopped" / "records" / path.name).read_bytes()

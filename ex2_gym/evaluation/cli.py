@@ -30,14 +30,33 @@ if TYPE_CHECKING:
 from ex2_gym.evaluation.arguments import SAFE_NAME, UsageError, output_folder_problem, parse_options, round_robin
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, a batch scheduler's end of job), handled as Ctrl-C is."""
+
+
+def _terminate(signum: int, frame: Any) -> None:
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``ex2-bench`` (and its subcommands); Ctrl-C ends it with one line and exit code 130."""
+    """``ex2-bench`` (and its subcommands); Ctrl-C ends it with one line and exit code 130, and
+    SIGTERM the same way with exit code 143 (the records written so far are kept)."""
+    import signal
+    import threading
+
+    handles_term = threading.current_thread() is threading.main_thread() and \
+        signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+    previous = signal.signal(signal.SIGTERM, _terminate) if handles_term else None
     try:
         return _main(argv)
-    except KeyboardInterrupt:
-        print("ex2-bench: interrupted; the episode records written so far are kept, and the same command "
+    except KeyboardInterrupt as exc:
+        how = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
+        print(f"ex2-bench: {how}; the episode records written so far are kept, and the same command "
               "resumes from them", file=sys.stderr)
-        return 130
+        return 143 if isinstance(exc, Terminated) else 130
+    finally:
+        if handles_term:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _parser() -> argparse.ArgumentParser:
