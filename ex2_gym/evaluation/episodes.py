@@ -45,9 +45,9 @@ from ex2_gym.schema import Document, Finite, NonEmptyStr, Positive, parse_json, 
 
 EPISODE_SET_FORMAT: Final[str] = "ex2-episode-set"
 EPISODE_SET_VERSION: Final[int] = 2
-#: Where :func:`main` writes the shipped sets (the package's own folder, in a checkout).
 #: What a set's name may be: it names output folders (``bench-runs/<agent>-<set>``).
 SET_NAME: Final[re.Pattern[str]] = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}")
+#: The shipped sets (the package's own folder; ``benchmark/shipped_sets.py`` regenerates them).
 SETS_DIR: Final[Path] = Path(__file__).resolve().parent / "sets"
 SCENE_ROOT_ENV: Final[str] = "EX2_SCENE_ROOT"
 
