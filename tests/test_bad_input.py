@@ -171,6 +171,8 @@ def one_record(tmp_path_factory):
     (lambda r: r.update(area_seen=[r["area_seen"][-1] + 1, r["area_seen"][-1]]), "areas (m² >= 0) that never shrink"),
     (lambda r: r.update(objects_seen=500), "'objects_seen' 500 must be between 0 and 'objects_total'"),
     (lambda r: r["surprisal"].__setitem__(3, float("nan")), "field 'surprisal[3]' is nan; expected a finite number"),
+    (lambda r: r["poses"][1].__setitem__(0, 1e30), "field 'poses[1]' is [1e+30,"),
+    (lambda r: r["poses"][1].__setitem__(2, 1e30), "expected a heading within 4 pi rad"),
     (lambda r: r["poses"].__setitem__(3, [0.0, "x", 0.0]), "field 'poses[3][1]' is 'x'; expected a number"),
     (lambda r: r.update(collisions=41), "'collisions' 41 must be between 0 and the 40 steps"),
     (lambda r: r.update(collisions=-1), "field 'collisions' is -1; expected a value >= 0"),

@@ -62,6 +62,8 @@ MAX_COORDINATE: Final[float] = 1e4
 def _in_scene(pose: list[float]) -> list[float]:
     if max(abs(pose[0]), abs(pose[1])) > MAX_COORDINATE:
         raise ValueError(f"expected a position within {MAX_COORDINATE:g} m of the scene's origin")
+    if abs(pose[2]) > 4 * math.pi:  # the simulator wraps its heading into [-pi, pi]; a start may be given unwrapped
+        raise ValueError("expected a heading within 4 pi rad")
     return pose
 
 
