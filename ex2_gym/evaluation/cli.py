@@ -204,6 +204,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.speaker_period > doc["steps"]:
         raise UsageError(f"--speaker-period {args.speaker_period}: the speaker would never decide in the set's "
                          f"{doc['steps']}-step episodes; pass at most {doc['steps']} (the paper's window is 20)")
+    if args.episodes and args.episodes > len(episodes):
+        raise UsageError(f"--episodes {args.episodes:.3g}: set {doc['name']!r} has {len(episodes)} episodes; pass at "
+                         "most that many, or leave --episodes out to run them all")
     all_episodes = episodes
     if args.episodes:
         episodes = round_robin(episodes)[: args.episodes]
