@@ -73,8 +73,9 @@ def run_case(case: Case, cwd: Path, env: dict[str, str], work: Path) -> dict[str
     before = _digest(case.inputs)
     temps = _temp_files(work)
     started = time.monotonic()
+    # as from a terminal: a sweep started in the background (nohup ... &) ignores SIGINT, and its children would too
     proc = subprocess.Popen(case.argv, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         if case.interrupt:
             delay, sig = case.interrupt
