@@ -207,17 +207,27 @@ def dump(doc: Any) -> str:
     return text.replace('"DEEP"', "[" * 100_000 + "]" * 100_000)
 
 
-def damaged_bytes(data: bytes, rng: random.Random) -> Iterator[tuple[str, bytes]]:
+def damaged_bytes(data: bytes, rng: random.Random) -> Iterator[tuple[str, bytes, bool]]:
+    """Damaged copies of a file's bytes: (what was done, the bytes, whether a reader may accept
+    them: a flipped bit in a gzip header's timestamp, or UTF-16 JSON, leave the content whole)."""
     cut = rng.randrange(1, max(2, len(data) - 1))
-    yield f"truncated at byte {cut} of {len(data)}", data[:cut]
+    yield f"truncated at byte {cut} of {len(data)}", data[:cut], False
     flipped = bytearray(data)
     at = rng.randrange(len(data))
     flipped[at] ^= 1 << rng.randrange(8)
-    yield f"one bit flipped at byte {at}", bytes(flipped)
-    yield "empty file", b""
-    yield "random bytes", rng.randbytes(rng.randrange(1, 4096))
-    yield "gzip of random bytes", gzip.compress(rng.randbytes(200))
-    yield "UTF-16 text", data.decode("latin-1").encode("utf-16")  # JSON allows it: a reader may accept it
+    yield f"one bit flipped at byte {at}", bytes(flipped), _same_content(data, bytes(flipped))
+    yield "empty file", b"", False
+    yield "random bytes", rng.randbytes(rng.randrange(1, 4096)), False
+    yield "gzip of random bytes", gzip.compress(rng.randbytes(200)), False
+    yield "UTF-16 text", data.decode("latin-1").encode("utf-16"), True  # JSON allows it
+
+
+def _same_content(a: bytes, b: bytes) -> bool:
+    """Whether ``b`` holds what ``a`` holds (gzip headers carry a timestamp no reader uses)."""
+    try:
+        return a[:2] == b"\x1f\x8b" and gzip.decompress(a) == gzip.decompress(b)
+    except Exception:  # OSError, EOFError, zlib.error: b is damaged
+        return False
 
 
 # ---- the sweep ---------------------------------------------------------------------------------
@@ -326,11 +336,10 @@ def cases(base: dict[str, Path], work: Path, rng: random.Random, per_format: int
             yield Case("episode set", f"{what}{' (checksum recomputed)' if fixed else ''}",
                        [*bench, "--split", str(path), "--out", str(fresh())], [path],
                        may_work=fixed and may)
-    for what, data in damaged_bytes(base["set"].read_bytes(), rng):
+    for what, data, may in damaged_bytes(base["set"].read_bytes(), rng):
         path = fresh(".json")
         path.write_bytes(data)
-        yield Case("episode set", what, [*bench, "--split", str(path), "--out", str(fresh())], [path],
-                   may_work=what == "UTF-16 text")
+        yield Case("episode set", what, [*bench, "--split", str(path), "--out", str(fresh())], [path], may_work=may)
     # submissions: replayed by ex2-bench score
     sub = json.loads(gzip.decompress(base["sub"].read_bytes()))
     score = ["ex2-bench", "score", "--split", str(base["set"])]
@@ -338,11 +347,11 @@ def cases(base: dict[str, Path], work: Path, rng: random.Random, per_format: int
         path = fresh(".ex2sub")
         path.write_bytes(gzip.compress(dump(doc).encode()))
         yield Case("submission", what, [*score, str(path), "--out", str(fresh())], [path], may_work=may)
-    for what, data in damaged_bytes(base["sub"].read_bytes(), rng):
+    for what, data, may in damaged_bytes(base["sub"].read_bytes(), rng):
         path = fresh(".ex2sub")
         path.write_bytes(data)
         yield Case("submission", what, [*score, str(path), "--out", str(fresh())], [path],
-                   may_work=what == "UTF-16 text")
+                   may_work=may and what != "UTF-16 text")  # a gzip file, not text
     # episode records read back on resume
     records = sorted((base["run"] / "records").glob("*.json"))
     record = json.loads(records[0].read_text())
@@ -359,12 +368,12 @@ def cases(base: dict[str, Path], work: Path, rng: random.Random, per_format: int
         path = fresh(".json")
         path.write_text(dump(doc))
         yield Case("speech records", what, ["ex2-score-captions", str(path)], [path], may_work=may)
-    for what, data in damaged_bytes(base["speech"].read_bytes(), rng):
+    for what, data, may in damaged_bytes(base["speech"].read_bytes(), rng):
         path = fresh(".json")
         path.write_bytes(data)
-        yield Case("speech records", what, ["ex2-score-captions", str(path)], [path], may_work=what == "UTF-16 text")
+        yield Case("speech records", what, ["ex2-score-captions", str(path)], [path], may_work=may)
     # checkpoints and run.json of ex2-train, captioner weights
-    for what, data in damaged_bytes(Path("baselines/checkpoints/coverage.pt").read_bytes(), rng):
+    for what, data, _ in damaged_bytes(Path("baselines/checkpoints/coverage.pt").read_bytes(), rng):
         path = fresh(".pt")
         path.write_bytes(data)
         yield Case("checkpoint", f"policy {what}", ["ex2-bench", "--agent", "baselines.ex2", "--agent-option",
