@@ -20,6 +20,18 @@ class UsageError(ValueError):
 
 #: Names that may become file names: row names, episode-set names.
 SAFE_NAME = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9._+-]*")
+#: The most worker processes (or Ray actors) a run or replay starts: far beyond any machine here.
+MAX_WORKERS: Final[int] = 1024
+
+
+def workers_problem(workers: int, batch: int) -> str | None:
+    """What is wrong with ``--workers`` and ``--batch``, or None."""
+    if not 1 <= workers <= MAX_WORKERS:
+        return f"--workers {workers:.3g}: expected 1 to {MAX_WORKERS} worker processes"
+    if batch < 1:
+        return f"--batch {batch}: expected at least 1"
+    return None
+
 
 
 def parse_options(pairs: list[str], flag: str = "--agent-option") -> dict[str, Any]:

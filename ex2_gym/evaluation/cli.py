@@ -27,7 +27,14 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from ex2_gym.evaluation.run import RunSpec
 
-from ex2_gym.evaluation.arguments import SAFE_NAME, UsageError, output_folder_problem, parse_options, round_robin
+from ex2_gym.evaluation.arguments import (
+    SAFE_NAME,
+    UsageError,
+    output_folder_problem,
+    parse_options,
+    round_robin,
+    workers_problem,
+)
 
 
 class Terminated(KeyboardInterrupt):
@@ -102,10 +109,9 @@ def _parser() -> argparse.ArgumentParser:
 
 def _check_counts(args: argparse.Namespace) -> None:
     """The numeric arguments and the flags that need another."""
-    if args.workers < 1:
-        raise UsageError(f"--workers {args.workers}: expected at least 1")
-    if args.batch < 1:
-        raise UsageError(f"--batch {args.batch}: expected at least 1")
+    problem = workers_problem(args.workers, args.batch)
+    if problem:
+        raise UsageError(problem)
     if args.ray_address and args.backend != "ray":
         raise UsageError(f"--ray-address {args.ray_address!r} does nothing without --backend ray; add it, or drop "
                          "--ray-address to run in local processes")

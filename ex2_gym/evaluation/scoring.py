@@ -255,12 +255,13 @@ def score_main(argv: list[str]) -> int:
 
 
 def _check_score_args(args: argparse.Namespace) -> None:
-    from ex2_gym.evaluation.arguments import LEADERBOARD_MOVED
+    from ex2_gym.evaluation.arguments import LEADERBOARD_MOVED, workers_problem
 
     if args.leaderboard:
         raise UsageError(LEADERBOARD_MOVED)
-    if args.workers < 1 or args.batch < 1:
-        raise UsageError(f"--workers {args.workers} / --batch {args.batch}: expected at least 1")
+    problem = workers_problem(args.workers, args.batch)
+    if problem:
+        raise UsageError(problem)
     if args.ray_address and args.backend != "ray":
         raise UsageError(f"--ray-address {args.ray_address!r} does nothing without --backend ray; add it, or "
                          "drop --ray-address to replay in local processes")
