@@ -95,6 +95,10 @@ def _number_problem(args: Args) -> str | None:
     for name in ("steps", "n_envs", "n_steps", "n_epochs", "batch_size", "checkpoint_every", "resolution"):
         if getattr(args, name) <= 0:
             return f"--{name.replace('_', '-')} {getattr(args, name)}: expected a positive integer"
+    if not 0 <= args.threads <= 256:
+        return f"--threads {args.threads:.3g}: expected 0 (torch's default) to 256 torch threads"
+    if args.n_envs > 256:
+        return f"--n-envs {args.n_envs:.3g}: expected at most 256 environments (the default is 4)"
     if not 8 <= args.resolution <= 2048:
         return f"--resolution {args.resolution}: expected an image side of 8 to 2048 pixels (the recipes use 84)"
     if not 0.0 < args.gamma <= 1.0:

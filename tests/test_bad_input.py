@@ -221,6 +221,8 @@ def test_a_worker_that_dies_is_reported_with_how_it_ended(tmp_path, monkeypatch,
     (["--gamma", "2"], "--gamma 2.0: expected a discount in (0, 1]"),
     (["--warmup-steps", "-5"], "--warmup-steps -5: expected a number of steps >= 0"),
     (["--resolution", "3"], "--resolution 3: expected an image side of 8 to 2048 pixels"),
+    (["--n-envs", "9" * 30], "--n-envs 1e+30: expected at most 256 environments"),
+    (["--threads", "-2"], "--threads -2: expected 0 (torch's default) to 256 torch threads"),
     (["--curiosity-options", "penalty=nan"], "'nan' is not a finite number"),
     (["--learning-rate", "inf"], "--learning-rate inf: expected a positive step size"),
 ])
