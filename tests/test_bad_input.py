@@ -712,3 +712,17 @@ def test_a_signal_mid_run_is_one_line_and_the_resume_gives_the_same_records(tmp_
     assert bench([*argv, "--out", str(tmp_path / "stopped")]) == 0
     for path in (tmp_path / "whole" / "records").glob("*.json"):
         assert path.read_bytes() == (tmp_path / "stopped" / "records" / path.name).read_bytes()
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--views-per-batch", "0"], "--views-per-batch 0: expected 1 to 10,000"),
+    (["--threads", "9" * 30], "--threads 1e+30: expected 1 to 256"),
+    (["--xe-epochs", "-1"], "--xe-epochs -1: expected 0 to 1,000"),
+    (["--seed", "-3"], "--seed -3: expected 0 to 4,294,967,295"),
+])
+def test_ex2_captions_training_arguments_have_ranges(tmp_path, capsys, args, message):
+    from baselines.captioners.cli import main as captions
+
+    with pytest.raises(SystemExit) as stop:
+        captions(["train", "--layers", "1", "--root", str(tmp_path / "root"), *args])
+    assert stop.value.code == 2 and message in capsys.readouterr().err and not (tmp_path / "root").exists()

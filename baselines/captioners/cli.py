@@ -145,6 +145,13 @@ def _train(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 
     if a.lr_schedule not in LR_SCHEDULES:
         parser.error(f"--lr-schedule {a.lr_schedule!r}: expected {' or '.join(LR_SCHEDULES)}")
+    ranges = {"seed": (0, 2**32 - 1), "backbone_epochs": (0, 1000), "xe_epochs": (0, 1000), "scst_epochs": (0, 1000),
+              "views_per_batch": (1, 10_000), "checkpoint_every_s": (1, 10**7), "threads": (1, 256),
+              "limit_views": (0, 10**9)}
+    for name, (low, high) in ranges.items():
+        value = getattr(a, name)
+        if not low <= value <= high:
+            parser.error(f"--{name.replace('_', '-')} {value:.3g}: expected {low} to {high:,}")
     try:
         if args.command == "backbone":
             print(f"backbone: {train_backbone(a)}")
