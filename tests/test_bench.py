@@ -272,6 +272,8 @@ def test_bad_cli_inputs_are_one_line_errors(tmp_path, monkeypatch, capsys):
         (["--agent", "baselines.random", "--out", str(tmp_path / "corrupt")], "run.json: not valid JSON"),
         (["--agent", "baselines.random", "--workers", "9" * 30, "--out", str(tmp_path / "o")],
          "--workers 1e+30: expected 1 to 1024 worker processes"),
+        (["--agent", "baselines.random", "--batch", "0", "--out", str(tmp_path / "o")],
+         "--batch 0: expected 1 to 1024 episodes in lockstep per worker"),
         (["--agent", "baselines.random", "--episodes", "9" * 30, "--out", str(tmp_path / "o")],
          "--episodes 1e+30: set 'mini' has 4 episodes; pass at most that many"),
         (["--agent", "baselines.random", "--speaker-period", "10" + "0" * 30, "--out", str(tmp_path / "o")],

@@ -20,7 +20,8 @@ class UsageError(ValueError):
 
 #: Names that may become file names: row names, episode-set names.
 SAFE_NAME = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9._+-]*")
-#: The most worker processes (or Ray actors) a run or replay starts: far beyond any machine here.
+#: The most worker processes (or Ray actors) a run or replay starts, and the most episodes one
+#: worker steps in lockstep: far beyond any machine here.
 MAX_WORKERS: Final[int] = 1024
 
 
@@ -28,8 +29,8 @@ def workers_problem(workers: int, batch: int) -> str | None:
     """What is wrong with ``--workers`` and ``--batch``, or None."""
     if not 1 <= workers <= MAX_WORKERS:
         return f"--workers {workers:.3g}: expected 1 to {MAX_WORKERS} worker processes"
-    if batch < 1:
-        return f"--batch {batch}: expected at least 1"
+    if not 1 <= batch <= MAX_WORKERS:
+        return f"--batch {batch:.3g}: expected 1 to {MAX_WORKERS} episodes in lockstep per worker (each holds an env)"
     return None
 
 
