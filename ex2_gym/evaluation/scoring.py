@@ -130,12 +130,17 @@ def submit_main(argv: list[str]) -> int:
 #: exactly, numbers to this relative tolerance. The reference model's float32 sums can differ in
 #: the seventh significant digit from one CPU to another (torch picks kernels by instruction set):
 #: the random row replayed on an AVX2 machine gives surprisal 45.1502094 for the row's 45.1502128.
-REPLAY_RTOL: Final[float] = 1e-5
+#: How close a replay's episode scores must be to a board row's to re-verify it: a relative
+#: 1e-3, and for the area seen also five 5 cm cells (0.0125 m²). A replay on another CPU is
+#: not bit-identical; over the 216 episodes of a row replayed on a different machine, surprisal
+#: differed by up to 3.6e-4 of its value and area by at most two cells (docs/reproducing.md).
+REPLAY_RTOL: Final[float] = 1e-3
+REPLAY_AREA_ATOL: Final[float] = 0.0125
 
 
-def _same_score(a: Any, b: Any) -> bool:
+def _same_score(field: str, a: Any, b: Any) -> bool:
     if isinstance(a, float) and isinstance(b, (int, float)) and not isinstance(b, bool):
-        return math.isclose(a, b, rel_tol=REPLAY_RTOL, abs_tol=1e-9)
+        return math.isclose(a, b, rel_tol=REPLAY_RTOL, abs_tol=REPLAY_AREA_ATOL if field == "area" else 1e-9)
     return bool(a == b)
 
 
@@ -143,7 +148,8 @@ def row_disagreement(row: dict[str, Any], doc: dict[str, Any], replayed: dict[st
     """Why a replay does not re-verify a board row (``benchmark/results/*.json``), or None: the
     submission must be the row's (its :func:`~ex2_gym.evaluation.submission.content_sha256`, or for a
     row published before that was recorded, the file's SHA-256) and each replayed episode's
-    scores must equal the row's (numbers within :data:`REPLAY_RTOL`)."""
+    scores must equal the row's (numbers within :data:`REPLAY_RTOL`, area also within
+    :data:`REPLAY_AREA_ATOL`)."""
     from ex2_gym.evaluation.submission import content_sha256
 
     v = row.get("verification") or {}
@@ -156,7 +162,7 @@ def row_disagreement(row: dict[str, Any], doc: dict[str, Any], replayed: dict[st
     for p in replayed["per_episode"]:
         q = theirs.get(p["episode"])
         field = "episode" if q is None or set(q) != set(p) else \
-            next((k for k in p if not _same_score(p[k], q[k])), None)
+            next((k for k in p if not _same_score(k, p[k], q[k])), None)
         if field is not None:
             return (f"episode {p['episode']}: {field} {p.get(field)!r} from the replay, "
                     f"{None if q is None else q.get(field)!r} on the row")

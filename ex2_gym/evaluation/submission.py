@@ -44,8 +44,14 @@ from ex2_gym.schema import Document, Positive, Text, json_type, validate
 SUBMISSION_FORMAT: Final[str] = "ex2-submission"
 SUBMISSION_VERSION: Final[int] = 1
 #: Replay tolerances for what a submission claims: poses in metres / radians (records keep
-#: mm / mrad), surprisal per step (records keep 5 decimals), area in m².
-TOLERANCE: Final[dict[str, float]] = {"poses": 2e-3, "surprisal": 2e-5, "area_seen": 1e-3}
+#: mm / mrad), surprisal per window (records keep 5 decimals), area in m². A run replayed on
+#: another CPU is not bit-identical (Embree's and torch's kernels differ by instruction set):
+#: the 216 episodes of a Table II row made on one machine and replayed on an Ice Lake Xeon
+#: kept every pose and object count, but area differed by one or two 5 cm cells in 12
+#: episodes and surprisal by up to 3.6e-4 of an episode's sum (docs/reproducing.md). The
+#: tolerances admit that and still refuse any material change (a pose moved 2 mm, a window's
+#: surprisal by 0.05, the area by five cells).
+TOLERANCE: Final[dict[str, float]] = {"poses": 2e-3, "surprisal": 0.05, "area_seen": 0.0125}
 _CLAIMED: Final[tuple[str, ...]] = ("collisions", "objects_seen", "poses", "area_seen", "surprisal")
 
 
