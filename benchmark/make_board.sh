@@ -8,7 +8,7 @@
 # the script is run again.
 #   WORKERS=2 SET=test-216 benchmark/make_board.sh
 #   ROWS="random spin" benchmark/make_board.sh    # only these rows (names as below)
-#   BATCH=8 ROWS=coverage benchmark/make_board.sh  # a policy's episodes in lockstep (same records)
+#   BATCH=8 ROWS=coverage benchmark/make_board.sh  # a policy's episodes in lockstep, run and replay (same records)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SET=${SET:-test-216}
@@ -20,7 +20,7 @@ row() {  # row NAME ex2-bench-arguments...
   if [ -n "$ROWS" ] && [[ " $ROWS " != *" $name "* ]]; then return 0; fi
   ex2-bench "$@" --split "$SET" --workers "$WORKERS" ${BATCH:+--batch "$BATCH"} --name "$name" --out "bench-runs/$name-$SET"
   ex2-bench submit "bench-runs/$name-$SET" -o "bench-runs/$name-$SET.ex2sub"
-  ex2-bench score "bench-runs/$name-$SET.ex2sub" --workers "$WORKERS" --out "bench-runs/score-$name-$SET"
+  ex2-bench score "bench-runs/$name-$SET.ex2sub" --workers "$WORKERS" ${BATCH:+--batch "$BATCH"} --out "bench-runs/score-$name-$SET"
   python benchmark/publish.py "bench-runs/$name-$SET.ex2sub" "bench-runs/score-$name-$SET"
 }
 row random --agent baselines.random
