@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import gzip
 import json
+import re
 
 import pytest
 
@@ -249,18 +250,24 @@ def test_every_board_row_with_evidence_has_its_submission_and_replays_to_its_sco
     from ex2_gym.evaluation.submission import content_sha256, write_submission
 
     root = Path(__file__).resolve().parents[1]
-    evidenced = []
+    evidenced, unkept = [], []
     for f in sorted((root / "benchmark" / "results").glob("*.json")):
         v = json.loads(f.read_text()).get("verification") or {}
         sub = root / "benchmark" / "submissions" / f"{f.stem}.ex2sub"
         if v.get("content_sha256") is None:  # published before the board kept its submissions
             assert not sub.exists(), f"{sub} is there but {f.name} records no content checksum"
+            unkept.append(f.stem)
             continue
         doc, _ = read_submission(sub)
         assert content_sha256(doc) == v["content_sha256"], f.name
         assert all(set(e) <= {"id", "actions", "captions"} for e in doc["episodes"]), f"{sub}: claims left in"
         evidenced.append(f.stem)
     assert {"random-test-216", "bump-test-216", "frontier-test-216", "coverage-test-216"} <= set(evidenced)
+    board = (root / "leaderboard.md").read_text()  # the board names the rows no one can re-verify
+    listed = board.split("Rows without their submission")[1:]
+    assert bool(listed) == bool(unkept)
+    if listed:
+        assert set(re.findall(r"`([^`]+)`", listed[0].split("\n")[0])) - {"benchmark/submissions/"} == set(unkept)
     doc, _ = read_submission(root / "benchmark" / "submissions" / "random-test-216.ex2sub")
     write_submission(doc | {"episodes": doc["episodes"][:2], "partial": True},  # two episodes keep the test short
                      tmp_path / "two.ex2sub")

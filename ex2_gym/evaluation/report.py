@@ -454,7 +454,8 @@ def _caption_lines(text: str, mentioned: set[str]) -> list[str]:
 def write_leaderboard(results_dir: Path, path: Path) -> Path:
     """Regenerate ``leaderboard.md`` from every results file in ``benchmark/results/``: per
     episode set and track, runs ranked by area seen, then the Spearman correlations; each row
-    says whether it was replayed (:func:`verification`)."""
+    says whether it was replayed (:func:`verification`), and the rows whose submission is not in
+    ``benchmark/submissions/`` beside it are listed at the end."""
     files = sorted(results_dir.glob("*.json"))
     results = [json.loads(f.read_text()) for f in files]
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
@@ -511,6 +512,12 @@ def write_leaderboard(results_dir: Path, path: Path) -> Path:
                 lines += ["How each learned captioner was trained, as its run declares it (the records' "
                           "`captioner.provenance`, not checked by the replay):", "",
                           *trained, ""]
+    unkept = [f.stem for f, r in zip(files, results, strict=True)
+              if not (path.parent / "benchmark" / "submissions" / f"{f.stem}.ex2sub").is_file()]
+    if unkept:
+        lines += ["Rows without their submission in `benchmark/submissions/` (published before the board kept "
+                  "them, and their runs are gone), which no one can re-verify until they are run again: "
+                  + ", ".join(f"`{stem}`" for stem in unkept) + ".", ""]
     path.write_text("\n".join(lines))
     return path
 
