@@ -49,6 +49,10 @@ def test_episode_set_fields_are_strictly_typed(tmp_path, edit, message):
     ("scene_options", [1], "field 'scene_options' is a list of 1; expected an object"),
     ("scene_paths", "absolute", "field 'scene_paths' is 'absolute'; expected 'relative'"),
     ("seed", 2.5, "field 'seed' is 2.5; expected an integer"),
+    ("seed", None, "field 'seed' is missing or null; a set records the seed"),
+    ("generator", None, "field 'generator' is missing or null"),
+    ("generator", "blender", "field 'generator' is 'blender'; expected procedural-v<N> or datasets-v<N>"),
+    ("generator", "procedural-v0", "drawn on procedural-v0 houses, and this ex2-gym builds procedural-v1, whose"),
 ])
 def test_episode_set_header_fields_are_typed(field, value, message):
     doc, _ = load_episode_set("mini")

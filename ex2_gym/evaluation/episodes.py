@@ -308,6 +308,7 @@ def check_episode_set(doc: Any, where: str) -> list[Episode]:
     if expected != checked.checksum:
         raise EpisodeSetError(f"{where}: checksum mismatch: the set was edited; restore the file "
                               "or draw a new set with a new name")
+    _check_provenance(checked, where)
     episodes = [Episode(e.id, e.scene, (e.start[0], e.start[1], e.start[2]), e.seed) for e in checked.episodes]
     if len({e.id for e in episodes}) != len(episodes):
         raise EpisodeSetError(f"{where}: two episodes share an id; draw the set again")
@@ -325,6 +326,30 @@ def check_episode_set(doc: Any, where: str) -> list[Episode]:
                                   f"procedural house ({', '.join(f'{s}/00..{n - 1:02d}' for s, n in SPLITS.items())}"
                                   "); restore the file or draw a new set")
     return episodes
+
+
+def _check_provenance(checked: EpisodeSetDocument, where: str) -> None:
+    """A version-2 set names the seed its starts were drawn from and what made its scenes:
+    ``procedural-v<N>`` for this ex2-gym's generator (a house name is another house under
+    another generator version, so a set drawn for one is refused by the others) or
+    ``datasets-v<N>`` for dataset scenes."""
+    from ex2_gym.scenes.procedural import GENERATOR_VERSION
+
+    if checked.version < 2:
+        return
+    for field in ("seed", "generator"):
+        if getattr(checked, field) is None:
+            raise EpisodeSetError(f"{where}: field {field!r} is missing or null; a set records the seed its starts "
+                                  "were drawn from and what made its scenes: restore the file or draw the set again")
+    generator = str(checked.generator)
+    made = re.fullmatch(r"(procedural|datasets)-v(\d+)", generator)
+    if made is None:
+        raise EpisodeSetError(f"{where}: field 'generator' is {generator!r:.60}; expected procedural-v<N> or "
+                              "datasets-v<N>: restore the file or draw the set again")
+    if made[1] == "procedural" and int(made[2]) != GENERATOR_VERSION:
+        raise EpisodeSetError(f"{where}: the set was drawn on {generator} houses, and this ex2-gym builds "
+                              f"procedural-v{GENERATOR_VERSION}, whose houses of the same names differ; draw the set "
+                              "again with this version (ex2-scene episodes, or a shipped set)")
 
 
 def derive_set(name: str, parent: dict[str, Any], per_house: int) -> dict[str, Any]:
