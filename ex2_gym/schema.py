@@ -119,17 +119,24 @@ def describe(exc: ValidationError, what: str = "an object") -> str:
     elif first["type"] == "value_error":
         value, shown = first.get("input"), ""
         if not isinstance(value, (dict, list)) or (isinstance(value, list) and len(repr(value)) <= 60):
-            shown = f" is {value!r:.60}"
+            shown = f" is {_as_json(value)}"
         text = (f"field {where!r}{shown}: " if where else "") + _expected(first)
     else:
         value = first.get("input")
         shown = f"a list of {len(value)}" if isinstance(value, list) else "an object" if isinstance(value, dict) \
-            else f"{value!r:.60}"
+            else _as_json(value)
         text = f"field {where!r} is {shown}; expected {_expected(first)}" if where else \
             f"holds a JSON {json_type(value)}, not {what}"
     if len(errors) > 1:
         text += f" ({len(errors) - 1} more error{'s' if len(errors) > 2 else ''})"
     return text
+
+
+def _as_json(value: Any) -> str:
+    """A value as the file spells it (``null``, ``true``), else its repr, cut at 60 characters."""
+    if value is None or isinstance(value, bool):
+        return json.dumps(value)
+    return f"{value!r:.60}"
 
 
 def json_type(value: Any) -> str:

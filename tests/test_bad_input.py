@@ -26,7 +26,7 @@ def _set_with(edit):
 @pytest.mark.parametrize(("edit", "message"), [
     (lambda e: e.update(seed=1.7), "field 'episodes[1].seed' is 1.7; expected an integer"),
     (lambda e: e.update(seed="40"), "field 'episodes[1].seed' is '40'; expected an integer"),
-    (lambda e: e.update(seed=True), "field 'episodes[1].seed' is True; expected an integer"),
+    (lambda e: e.update(seed=True), "field 'episodes[1].seed' is true; expected an integer"),
     (lambda e: e.update(seed=2**32), "field 'episodes[1].seed' is 4294967296; expected a value < 4294967296"),
     (lambda e: e["start"].__setitem__(2, 1e30), "1e+30]: out of range (|x|, |y| <= 10000 m, |yaw| <= 4 pi rad)"),
     (lambda e: e["start"].__setitem__(0, float("nan")), "field 'episodes[1].start[0]' is nan; expected a finite"),

@@ -115,6 +115,7 @@ TAMPERED = [
     ("set checksum", lambda d: d["episode_set"].update(checksum="0" * 64), "does not match the shipped set"),
     ("newer format", lambda d: d.update(version=2), "version 2 is newer than this ex2-gym reads"),
     ("agent name with a path", lambda d: d["agent"].update(name="../x"), "field 'agent.name' is '../x'"),
+    ("no package", lambda d: d.update(package=None), "field 'package' is null; expected an object"),
 ]
 
 

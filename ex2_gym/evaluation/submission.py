@@ -215,7 +215,7 @@ class Submission(Document):
 
     format: Literal["ex2-submission"]
     version: Positive
-    package: SubmittedPackage | None = None
+    package: SubmittedPackage  # the ex2-gym that packed the run (ex2-bench submit writes it)
     agent: SubmittedAgent
     episode_set: SubmittedSet
     steps: Positive
