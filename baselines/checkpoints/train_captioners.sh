@@ -10,13 +10,14 @@ DATA=runs/captions/house-captions-v1.json.gz
 [ -f "$DATA" ] || ex2-captions build -o "$DATA"
 ex2-captions backbone --threads 1
 ex2-captions regions --threads 1
-# The 1-, 2- and 3-layer models trained with the scaled warm-up (Eq. 3 with 1,077 warm-up
-# steps: 3x the paper's learning rate per epoch); under it the 6-layer model diverged at the
-# warm-up's peak, so it trains with the paper's schedule per epoch (--lr-schedule coco-epochs,
-# the default). See baselines/checkpoints/README.md.
+# Each layer count under the schedule its shipped or published file was trained with: the
+# paper's learning rate per epoch (--lr-schedule coco-epochs, the default) for 1 and 6 layers;
+# the scaled warm-up (Eq. 3 with 1,077 warm-up steps: 3x the paper's learning rate per epoch)
+# for the 2-layer file and the 3-layer row, until their coco-epochs retrainings replace them.
+# See baselines/checkpoints/README.md.
 for layers in ${LAYERS:-1 2}; do
-  schedule=scaled-warmup
-  [ "$layers" = 6 ] && schedule=coco-epochs
+  schedule=coco-epochs
+  case "$layers" in 2|3) schedule=scaled-warmup ;; esac
   ex2-captions train --layers "$layers" --threads 1 --lr-schedule "$schedule"
   ex2-captions export --layers "$layers" -o "baselines/checkpoints/captioner-L$layers.pt"
 done
