@@ -1,5 +1,5 @@
 """Words and sentence templates of the reference captioners, and their frozen training-house
-statistics (``reference.json``, written by ``python -m baselines.captioners.derive``)."""
+statistics (``reference.json``, written by ``python benchmark/captioner_reference.py``)."""
 
 from __future__ import annotations
 
@@ -44,7 +44,8 @@ def sentence(phrases: list[str], choice: int) -> str:
 
 def reference_statistics(path: Path = REFERENCE_PATH) -> dict[str, Any]:
     """The frozen training-house statistics: the most common oracle caption and the categories
-    seen most often (see :mod:`baselines.captioners.derive`)."""
+    seen most often (see ``benchmark/captioner_reference.py``)."""
     if not path.is_file():
-        raise FileNotFoundError(f"{path} not found; write it with python -m baselines.captioners.derive")
+        raise FileNotFoundError(f"{path} not found; write it from a checkout: python "
+                                "benchmark/captioner_reference.py")
     return json.loads(path.read_text())

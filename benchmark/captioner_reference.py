@@ -1,5 +1,8 @@
-"""``python -m baselines.captioners.derive``: the training-house statistics of the constant and
-noun-list captioners, written to ``baselines/captioners/reference.json``.
+"""The training-house statistics of the constant and noun-list captioners, written to
+``baselines/captioners/reference.json``: a tool of the checkout, which writes into the
+checkout's package folder (the installed library never does).
+
+    python benchmark/captioner_reference.py
 
 Recipe: in each of the 61 train houses, one uniform-random episode of 400 steps from a start
 drawn with seed 0; at every 20th step the 128×128 view is captioned by the oracle and the
@@ -57,8 +60,8 @@ def derive() -> dict[str, object]:
         "most_frequent_categories": [c for c, _ in seen.most_common()],
         "category_views": dict(seen.most_common()), "caption_counts": dict(captions.most_common(10)),
         "views": views, "views_with_objects": sum(captions.values()),
-        "recipe": __doc__.split("\n\n")[1].replace("\n", " "),
-        "command": "python -m baselines.captioners.derive",
+        "recipe": next(p for p in __doc__.split("\n\n") if p.startswith("Recipe:")).replace("\n", " "),
+        "command": "python benchmark/captioner_reference.py",
     }
 
 
