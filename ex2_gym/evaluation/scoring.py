@@ -126,14 +126,11 @@ def submit_main(argv: list[str]) -> int:
     return 0
 
 
-#: How closely a replay's per-episode scores must equal a board row's: integers and text
-#: exactly, numbers to this relative tolerance. The reference model's float32 sums can differ in
-#: the seventh significant digit from one CPU to another (torch picks kernels by instruction set):
-#: the random row replayed on an AVX2 machine gives surprisal 45.1502094 for the row's 45.1502128.
-#: How close a replay's episode scores must be to a board row's to re-verify it: a relative
-#: 1e-3, and for the area seen also five 5 cm cells (0.0125 m²). A replay on another CPU is
-#: not bit-identical; over the 216 episodes of a row replayed on a different machine, surprisal
-#: differed by up to 3.6e-4 of its value and area by at most two cells (docs/reproducing.md).
+#: How close a replay's episode scores must be to a board row's to re-verify it: integers and
+#: text exactly, numbers to a relative 1e-3, and the area seen also to five 5 cm cells
+#: (0.0125 m²). A replay on another CPU is not bit-identical: over the 216 episodes of a row
+#: replayed on a different machine, surprisal differed by up to 3.6e-4 of its value and area by
+#: at most two cells (docs/reproducing.md).
 REPLAY_RTOL: Final[float] = 1e-3
 REPLAY_AREA_ATOL: Final[float] = 0.0125
 

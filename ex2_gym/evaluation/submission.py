@@ -47,7 +47,7 @@ SUBMISSION_VERSION: Final[int] = 1
 #: mm / mrad), surprisal per window (records keep 5 decimals), area in m². A run replayed on
 #: another CPU is not bit-identical (Embree's and torch's kernels differ by instruction set):
 #: the 216 episodes of a Table II row made on one machine and replayed on an Ice Lake Xeon
-#: kept every pose and object count, but area differed by one or two 5 cm cells in 12
+#: kept every object count, but area differed by one or two 5 cm cells in 12
 #: episodes and surprisal by up to 3.6e-4 of an episode's sum (docs/reproducing.md). The
 #: tolerances admit that and still refuse any material change (a pose moved 2 mm, a window's
 #: surprisal by 0.05, the area by five cells).
