@@ -20,13 +20,24 @@ def house():
 def oracle_mini_run(tmp_path_factory):
     """The shipped mini set (4 episodes of 1,000 steps) run by the bump control with the oracle
     captioner, as the README and getting-started run it, shared by the tests that read such a
-    run (never written to): its folder and what the command printed."""
+    run (never written to): its folder and what the command printed. Under pytest-xdist the
+    first worker to need it runs it, in the session's shared folder, and the others read it."""
+    import json
+    import subprocess
+
     from cli_run import run_cli
+    from filelock import FileLock
 
     from ex2_gym.evaluation.cli import main
 
-    out = tmp_path_factory.mktemp("oracle-mini") / "mini"
-    res = run_cli(main, "--agent", "baselines.controls:bump", "--captioner", "baselines.captioners.oracle",
-                  "--split", "mini", "--out", str(out), "--batch", "4")
+    shared = tmp_path_factory.getbasetemp().parent  # one folder for all workers (or this process)
+    out, printed = shared / "oracle-mini" / "mini", shared / "oracle-mini.json"
+    with FileLock(str(shared / "oracle-mini.lock")):
+        if not printed.is_file():
+            res = run_cli(main, "--agent", "baselines.controls:bump", "--captioner", "baselines.captioners.oracle",
+                          "--split", "mini", "--out", str(out), "--batch", "4")
+            printed.write_text(json.dumps({"returncode": res.returncode, "stdout": res.stdout, "stderr": res.stderr}))
+    done = json.loads(printed.read_text())
+    res = subprocess.CompletedProcess(["ex2-bench"], done["returncode"], done["stdout"], done["stderr"])
     assert res.returncode == 0, res.stderr
     return out, res
