@@ -512,8 +512,8 @@ def write_leaderboard(results_dir: Path, path: Path) -> Path:
                 lines += ["How each learned captioner was trained, as its run declares it (the records' "
                           "`captioner.provenance`, not checked by the replay):", "",
                           *trained, ""]
-    unkept = [f.stem for f, r in zip(files, results, strict=True)
-              if not (path.parent / "benchmark" / "submissions" / f"{f.stem}.ex2sub").is_file()]
+    submissions, _ = board_paths(path)
+    unkept = [f.stem for f in files if not (submissions / f"{f.stem}.ex2sub").is_file()]
     if unkept:
         lines += ["Rows without their submission in `benchmark/submissions/` (published before the board kept "
                   "them, and their runs are gone), which no one can re-verify until they are run again: "
