@@ -11,13 +11,17 @@ DATA=runs/captions/house-captions-v1.json.gz
 ex2-captions backbone --threads 1
 ex2-captions regions --threads 1
 # Each layer count under the schedule its shipped or published file was trained with: the
-# paper's learning rate per epoch (--lr-schedule coco-epochs, the default) for 1 and 6 layers;
-# the scaled warm-up (Eq. 3 with 1,077 warm-up steps: 3x the paper's learning rate per epoch)
-# for the 2-layer file and the 3-layer row, until their coco-epochs retrainings replace them.
+# paper's learning rate per epoch (--lr-schedule coco-epochs, the default) for 1, 2 and 6
+# layers; the scaled warm-up (Eq. 3 with 1,077 warm-up steps: 3x the paper's learning rate per
+# epoch) for the 3-layer row ex2+transformer-L3, published before the ablation showed that the
+# schedule matters (the 3-layer model under coco-epochs is captioner-L3-coco-epochs: run
+# `ex2-captions train --layers 3` and export it under that name). The scaled-warm-up 1- and
+# 2-layer files are `git show 384895a:baselines/checkpoints/captioner-L1.pt` and
+# `git show 69bbbbb:baselines/checkpoints/captioner-L2.pt` (rows ex2+transformer-L<N>-scaled-warmup).
 # See baselines/checkpoints/README.md.
 for layers in ${LAYERS:-1 2}; do
   schedule=coco-epochs
-  case "$layers" in 2|3) schedule=scaled-warmup ;; esac
+  case "$layers" in 3) schedule=scaled-warmup ;; esac
   ex2-captions train --layers "$layers" --threads 1 --lr-schedule "$schedule"
   ex2-captions export --layers "$layers" -o "baselines/checkpoints/captioner-L$layers.pt"
 done
