@@ -17,6 +17,15 @@ def _run(root: Path, *args: str, env: dict[str, str] | None = None) -> subproces
                           capture_output=True, text=True, timeout=60, env=env)
 
 
+def _commit(root: Path, *paths: Path) -> None:
+    """Commit ``paths`` into a repository at ``root``: what a clone of the checkout has."""
+    git = ["git", "-C", str(root), "-c", "user.name=t", "-c", "user.email=t@t", "-c", "commit.gpgsign=false"]
+    if not (root / ".git").exists():
+        subprocess.run(git + ["init", "-q"], check=True)
+    subprocess.run(git + ["add", "-f", *map(str, paths)], check=True)
+    subprocess.run(git + ["commit", "-q", "-m", "ship"], check=True)
+
+
 def test_save_then_restore_on_a_fresh_tree_keeps_the_resumable_state(tmp_path):
     (tmp_path / "baselines" / "checkpoints").mkdir(parents=True)
     shutil.copy(SCRIPT, tmp_path / "baselines" / "checkpoints" / "in_training.sh")
@@ -63,6 +72,7 @@ def test_a_shipped_captioner_is_not_carried_or_restored(tmp_path):
     (checkpoints / "in-training" / "captions" / "house-captions-v1.json.gz").write_bytes(b"data")
     (checkpoints / "captioner-L1.pt").write_bytes(b"shipped")  # its training finished and was exported
     (checkpoints / "captioner-L1.json").write_text(_schedule_manifest("coco-epochs"))
+    _commit(tmp_path, checkpoints / "captioner-L1.pt", checkpoints / "captioner-L1.json")
     assert _run(tmp_path, "restore").returncode == 0
     caps = tmp_path / "runs" / "captions"
     assert (caps / "house-captions-v1.json.gz").read_bytes() == b"data"
@@ -95,6 +105,7 @@ def test_an_ablation_beside_an_export_of_another_schedule_keeps_travelling(tmp_p
     (run / "checkpoint.pt").write_bytes(b"ablation, epoch 2")
     (run / "run.json").write_text(_schedule_run("coco-epochs"))
     (checkpoints / "captioner-L3.pt").write_bytes(b"the scaled-warm-up model")
+    _commit(tmp_path, checkpoints / "captioner-L3.pt")
     kept = checkpoints / "in-training" / "captions" / "captioner-L3" / "checkpoint.pt"
     for manifest, carried in ((_schedule_manifest("scaled-warmup"), True), ("not json", True),
                               (_schedule_manifest("coco-epochs"), False)):
@@ -105,7 +116,10 @@ def test_an_ablation_beside_an_export_of_another_schedule_keeps_travelling(tmp_p
 
 def test_an_ablation_with_its_own_export_stops_travelling(tmp_path):
     """The finished coco-epochs 3-layer run exported as captioner-L3-coco-epochs.pt (manifest:
-    coco-epochs) is not carried, though captioner-L3.pt beside it is another schedule's."""
+    coco-epochs) stops travelling once that result is kept in the checkout: the export
+    committed, or, git-ignored (the 3- and 6-layer weights are not shipped), its board row
+    published with its submission. Until then a fresh machine would have neither the export
+    nor the run, so the run travels, though captioner-L3.pt beside it is another schedule's."""
     checkpoints = tmp_path / "baselines" / "checkpoints"
     checkpoints.mkdir(parents=True)
     shutil.copy(SCRIPT, checkpoints / "in_training.sh")
@@ -116,10 +130,35 @@ def test_an_ablation_with_its_own_export_stops_travelling(tmp_path):
     (checkpoints / "captioner-L3.pt").write_bytes(b"the scaled-warm-up model")
     (checkpoints / "captioner-L3.json").write_text(_schedule_manifest("scaled-warmup"))
     (checkpoints / "captioner-L3-coco-epochs.json").write_text(_schedule_manifest("coco-epochs"))
+    _commit(tmp_path, checkpoints / "captioner-L3.pt", checkpoints / "captioner-L3.json",
+            checkpoints / "captioner-L3-coco-epochs.json")
     kept = checkpoints / "in-training" / "captions" / "captioner-L3" / "checkpoint.pt"
     assert _run(tmp_path, "save", "captions").returncode == 0 and kept.exists()  # its weights are not here
-    (checkpoints / "captioner-L3-coco-epochs.pt").write_bytes(b"the ablation's export")
+    (checkpoints / "captioner-L3-coco-epochs.pt").write_bytes(b"the ablation's export, git-ignored")
+    assert _run(tmp_path, "save", "captions").returncode == 0 and kept.exists()  # no row yet
+    board = tmp_path / "benchmark"
+    (board / "results").mkdir(parents=True)
+    (board / "submissions").mkdir()
+    (board / "results" / "ex2+transformer-L3-test-216.json").write_text(json.dumps({"name": "ex2+transformer-L3"}))
+    (board / "submissions" / "ex2+transformer-L3-test-216.ex2sub").write_bytes(b"the scaled row's captions")
+    assert _run(tmp_path, "save", "captions").returncode == 0 and kept.exists()  # another row's
+    (board / "results" / "ex2+transformer-L3-coco-epochs-test-216.json").write_text(
+        json.dumps({"name": "ex2+transformer-L3-coco-epochs"}))
+    assert _run(tmp_path, "save", "captions").returncode == 0 and kept.exists()  # a row without its submission
+    (board / "submissions" / "ex2+transformer-L3-coco-epochs-test-216.ex2sub").write_bytes(b"its captions")
     assert _run(tmp_path, "save", "captions").returncode == 0 and not kept.exists()
+    kept.parent.mkdir(parents=True)
+    kept.write_bytes(b"carried earlier")
+    (kept.parent / "run.json").write_text(_schedule_run("coco-epochs"))
+    shutil.rmtree(tmp_path / "runs")
+    assert _run(tmp_path, "restore").returncode == 0
+    assert not (tmp_path / "runs" / "captions" / "captioner-L3").exists()  # not trained again
+    (board / "submissions" / "ex2+transformer-L3-coco-epochs-test-216.ex2sub").unlink()
+    _commit(tmp_path, checkpoints / "captioner-L3-coco-epochs.pt")  # shipped instead
+    run.mkdir(parents=True)
+    (run / "run.json").write_text(_schedule_run("coco-epochs"))
+    assert _run(tmp_path, "save", "captions").returncode == 0
+    assert not (checkpoints / "in-training" / "captions" / "captioner-L3").exists()
 
 
 def test_save_takes_the_named_runs_only(tmp_path):

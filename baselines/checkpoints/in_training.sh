@@ -5,10 +5,13 @@
 # the start of the next `restore` copies it back into runs/; rerunning the same training command
 # then resumes where it stopped. Files that the trainings recompute (the captioner's regions.pt)
 # are left out, and so is a finished backbone's training checkpoint (its backbone.pt is what
-# the later phases read), and so is a captioner whose export is here (captioner-L<N>: the
-# baselines/checkpoints/captioner-L<N>.pt or an ablation's captioner-L<N>-<what>.pt is its result,
-# when that export's manifest names the run's --lr-schedule; a run under another schedule keeps
-# travelling), and so is a file over MAX_BYTES. A captioner's checkpoint over PACK_BYTES (in the middle of a phase it holds Adam's
+# the later phases read), and so is a captioner whose result is kept (captioner-L<N>: the
+# baselines/checkpoints/captioner-L<N>.pt or an ablation's captioner-L<N>-<what>.pt, when that
+# export's manifest names the run's --lr-schedule and the export is committed, or, for a
+# git-ignored export such as the 3- and 6-layer models', when its board row
+# ex2+transformer-L<N>[-<what>] is published, its captions in benchmark/submissions/; a run
+# under another schedule, or whose git-ignored export has no row yet, keeps travelling, since a
+# fresh machine has neither the export nor the run), and so is a file over MAX_BYTES. A captioner's checkpoint over PACK_BYTES (in the middle of a phase it holds Adam's
 # moments, 540 MB for 6 layers) travels packed instead, and its training resumes from that
 # (baselines/captioners/training.py: pack_checkpoint). A finished policy training
 # leaves RUNS when its export is shipped. A run folder already in runs/ is never overwritten
@@ -26,20 +29,35 @@ PACK_BYTES=${PACK_BYTES:-100000000}
 # (coverage.pt), v3-ex2-novelty-rgbd (ex2-novelty.pt), v3-ex2-rgbd, v3-curiosity-rgbd, v3-curiosity-rgb,
 # v3-curiosity-depth (ex2.pt, curiosity-<modality>.pt)
 read -ra RUNS <<< "${IN_TRAINING_RUNS:-captions}"
-exported() {  # exported RUN_DIR N: an export beside it (captioner-L<N>.pt, or an ablation's
-  # captioner-L<N>-<what>.pt) has a manifest naming the run's own schedule
+exported() {  # exported RUN_DIR N: the run's result is kept (header): an export beside it
+  # (captioner-L<N>.pt, or an ablation's captioner-L<N>-<what>.pt) whose manifest names the run's
+  # own schedule, committed, or git-ignored with its board row published
   python - "$1/run.json" baselines/checkpoints/captioner-L"$2".json baselines/checkpoints/captioner-L"$2"-*.json <<'PY'
-import json, os, sys
+import glob, json, os, subprocess, sys
 try:
     run = json.load(open(sys.argv[1]))["args"].get("lr_schedule")
 except (OSError, ValueError, KeyError, TypeError, AttributeError):
     sys.exit(1)  # unsure: carry the run
+def committed(path):
+    return subprocess.run(["git", "ls-files", "--error-unmatch", path], capture_output=True).returncode == 0
+def published(row):
+    for results in glob.glob("benchmark/results/*.json"):
+        try:
+            doc = json.load(open(results))
+            sub = os.path.join("benchmark/submissions", os.path.basename(results)[: -len(".json")] + ".ex2sub")
+        except (OSError, ValueError):
+            continue
+        if isinstance(doc, dict) and doc.get("name") == row and os.path.isfile(sub):
+            return True
+    return False
 for manifest in sys.argv[2:]:
     try:
         shipped = json.load(open(manifest))["training"].get("lr_schedule")
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         continue  # unreadable: not this run's export
-    if shipped == run and os.path.isfile(manifest[: -len(".json")] + ".pt"):
+    weights = manifest[: -len(".json")] + ".pt"
+    row = "ex2+transformer-" + os.path.basename(weights)[len("captioner-"): -len(".pt")]
+    if shipped == run and os.path.isfile(weights) and (committed(weights) or published(row)):
         sys.exit(0)
 sys.exit(1)
 PY
