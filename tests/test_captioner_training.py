@@ -256,6 +256,16 @@ def test_the_export_loads_as_a_captioner_and_refuses_tampering(trained, tmp_path
         make_captioner(checkpoint=str(tmp_path / "w.pt"))
 
 
+def test_exporting_a_run_again_elsewhere_gives_the_same_file(trained, tmp_path):
+    """A manifest's SHA-256 identifies the weights, whatever the export was named."""
+    _, common, small, out = trained
+    again = tmp_path / "elsewhere" / "captioner-L1-copy.pt"
+    assert captions(["export", *common, *small, "-o", str(again)]) == 0
+    assert again.read_bytes() == out.read_bytes()
+    assert json.loads(again.with_suffix(".json").read_text())["sha256"] == json.loads(
+        out.with_suffix(".json").read_text())["sha256"]
+
+
 def test_without_options_the_2_layer_captioner_loads_whatever_else_is_there(trained, tmp_path, monkeypatch):
     import baselines.policy
     from baselines.captioners.transformer import DEFAULT_LAYERS, make_captioner

@@ -544,7 +544,8 @@ def export_captioner(a: CaptionArgs, out: Path) -> Path:
     weights = {f"backbone.{k}": v.half() if v.is_floating_point() else v for k, v in backbone.state_dict().items()}
     weights |= {f"captioner.{k}": v.half() if v.is_floating_point() else v for k, v in state["model"].items()}
     out.parent.mkdir(parents=True, exist_ok=True)
-    torch.save(weights, out.with_suffix(".pt.tmp"))
+    with open(out.with_suffix(".pt.tmp"), "wb") as f:  # through a handle, torch names the archive's folder
+        torch.save(weights, f)  # "archive", not after the file: the same run exports the same bytes anywhere
     os.replace(out.with_suffix(".pt.tmp"), out)
     backbone_meta = json.loads((root / "backbone" / "run.json").read_text())
     run_args, defaults = LEGACY_ARGS | meta["args"], CaptionArgs()
