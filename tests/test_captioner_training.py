@@ -39,7 +39,8 @@ def test_phases_log_validation_scores_and_resume(trained, capsys):
     assert captions(["train", *common, *small]) == 0
     with pytest.raises(SystemExit):
         captions(["train", *common, "--layers", "1", "--xe-epochs", "2", "--scst-epochs", "1"])
-    assert "xe_epochs (was 1, now 2)" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "xe_epochs (was 1, now 2)" in err and f"mv {root / 'captioner-L1'} " in err  # and how to start another
     assert captions(["train", *common, *small, "--device", "cpu"]) == 0  # the device may change on resume
     # a run made before --lr-schedule existed ran the scaled warm-up, and resumes only with it
     run_json = root / "captioner-L1" / "run.json"

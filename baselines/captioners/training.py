@@ -116,7 +116,9 @@ def _prepare(folder: Path, args: dict[str, Any]) -> dict[str, Any]:
         if differing:
             shown = ", ".join(f"{k} (was {a!r}, now {b!r})" for k, (a, b) in differing.items())
             raise TrainingError(f"{folder} was started with other arguments: {shown}; rerun with the same ones to "
-                                "resume, or pass another --root / --layers")
+                                f"resume it. To start another run in its place, move it aside first (mv {folder} "
+                                f"{folder}.old), having exported it if it is a finished captioner (ex2-captions "
+                                "export reads the run from this folder)")
         return old
     meta = {"args": args, "wall_s": 0.0}
     path.write_text(json.dumps(meta, indent=1) + "\n")
