@@ -10,12 +10,18 @@ records the file's SHA-256). Then ``ex2_gym.evaluation.report.publish`` copies t
 ``report.html`` into ``docs/board/reports/``, and regenerates ``leaderboard.md`` and
 ``docs/board/index.html``; only complete replays of a shipped set are published, never over a
 row with more episodes. Exit status 2 on anything else, with the reason; nothing is changed then.
+
+    python benchmark/publish.py --withdraw ex2+my-agent-test-216 --why "its submission was lost"
+
+takes a row off the board instead (``ex2_gym.evaluation.report.withdraw``): its results,
+submission and report go, and ``leaderboard.md`` lists it, with the reason, under *Withdrawn rows*.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 CHECKOUT = Path(__file__).resolve().parents[1]
@@ -28,15 +34,25 @@ def main(argv: list[str] | None = None) -> int:
     from ex2_gym.schema import parse_json, validate
 
     parser = argparse.ArgumentParser(prog="benchmark/publish.py", description=__doc__.split("\n\n")[0])
-    parser.add_argument("submission", type=Path, help="the submission file that was replayed (NAME.ex2sub)")
-    parser.add_argument("replay", type=Path, help="its replay folder (ex2-bench score --out)")
+    parser.add_argument("submission", type=Path, nargs="?", help="the submission file that was replayed (NAME.ex2sub)")
+    parser.add_argument("replay", type=Path, nargs="?", help="its replay folder (ex2-bench score --out)")
     parser.add_argument("--checkout", type=Path, default=CHECKOUT, help="the ex2-gym checkout (default: this one)")
+    parser.add_argument("--withdraw", metavar="ROW", help="take the row ROW (<name>-<set>, its results file's stem) "
+                        "off the board instead, recording --why on it")
+    parser.add_argument("--why", default="", help="with --withdraw: the reason, shown on the board")
     args = parser.parse_args(argv)
 
     def refuse(why: str) -> int:
         print(f"benchmark/publish.py: error: {why}; the board is unchanged", file=sys.stderr)
         return 2
 
+    if args.withdraw is not None:
+        if args.submission is not None:
+            return refuse("--withdraw takes no submission or replay folder")
+        return _withdraw(args.checkout, args.withdraw, args.why, refuse)
+    if args.submission is None or args.replay is None:
+        return refuse("give the submission and its replay folder (benchmark/publish.py SUB.ex2sub REPLAY_DIR), "
+                      "or --withdraw ROW --why \"...\"")
     results_path = args.replay / "results.json"
     try:
         doc, sha = read_submission(args.submission)
@@ -58,6 +74,19 @@ def main(argv: list[str] | None = None) -> int:
     except (SubmissionError, EpisodeSetError, PublishRefusedError) as exc:
         return refuse(str(exc))
     print(f"published {results['name']!r} on set {set_doc['name']!r}; updated {target}")
+    return 0
+
+
+def _withdraw(checkout: Path, row: str, why: str, refuse: Callable[[str], int]) -> int:
+    import datetime
+
+    from ex2_gym.evaluation.report import PublishRefusedError, withdraw
+
+    try:
+        target = withdraw(checkout, row, why, datetime.date.today().isoformat())
+    except PublishRefusedError as exc:
+        return refuse(str(exc))
+    print(f"withdrew {row!r} from the board; updated {target}")
     return 0
 
 

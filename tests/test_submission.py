@@ -280,7 +280,8 @@ def test_every_board_row_with_evidence_has_its_submission_and_replays_to_its_sco
 
 def test_publishing_is_a_checkout_script_that_takes_only_the_replay_of_that_file(tmp_path, capsys):
     """``benchmark/publish.py SUB REPLAY`` publishes into its checkout; the installed commands
-    have no ``--leaderboard`` (it said where publishing went)."""
+    have no ``--leaderboard`` (it said where publishing went). ``--withdraw ROW --why`` takes a
+    row off the board, which then says so and why."""
     import hashlib
     import importlib.util
     import shutil
@@ -313,3 +314,28 @@ def test_publishing_is_a_checkout_script_that_takes_only_the_replay_of_that_file
     with pytest.raises(SystemExit):
         bench(["score", str(sub), "--leaderboard"])
     assert "python benchmark/publish.py SUB REPLAY" in capsys.readouterr().err
+
+    # a row withdrawn leaves the board with its reason, and comes back when it is published again
+    assert publish.main(["--withdraw", "no-such-row", "--why", "x", "--checkout", str(checkout)]) == 2
+    err = capsys.readouterr().err
+    assert "'no-such-row': no such row" in err and "random-test-216" in err
+    assert publish.main(["--withdraw", "random-test-216", "--checkout", str(checkout)]) == 2
+    assert "give the reason with --why" in capsys.readouterr().err
+    assert (checkout / "benchmark" / "results" / "random-test-216.json").is_file()
+    assert publish.main(["--withdraw", "random-test-216", "--why", "its submission was lost",
+                         "--checkout", str(checkout)]) == 0
+    board = (checkout / "leaderboard.md").read_text()
+    assert "| random |" not in board and "- `random-test-216` (" in board and "its submission was lost" in board
+    assert not (checkout / "benchmark" / "results" / "random-test-216.json").exists()
+    assert not (checkout / "benchmark" / "submissions" / "random-test-216.ex2sub").exists()
+    assert "random-test-216" not in (checkout / "docs" / "board" / "index.html").read_text()
+    record = checkout / "benchmark" / "withdrawn.json"
+    kept = record.read_text()
+    record.write_text('[{"row": "random-test-216", "date": "2026-12-22"}]')  # a damaged record: nothing written
+    assert publish.main(args) == 2
+    assert "withdrawn.json[0]: field 'why'" in capsys.readouterr().err
+    assert not (checkout / "benchmark" / "results" / "random-test-216.json").exists()
+    record.write_text(kept)
+    assert publish.main(args) == 0
+    board = (checkout / "leaderboard.md").read_text()
+    assert "| random |" in board and "Withdrawn rows" not in board

@@ -29,12 +29,15 @@ import numpy as np
 
 from ex2_gym.metrics.navigation import episode_scores
 from ex2_gym.metrics.stats import Summary, mean_ci95
+from ex2_gym.schema import Document, NonEmptyStr, parse_json, validate
 
 RESULTS_FORMAT: Final[str] = "ex2-nav-results"
 RESULTS_VERSION: Final[int] = 3
 MEASURES: Final[tuple[str, ...]] = ("area", "objects", "explore_surprisal", "novel_surprisal", "surprisal")
 #: The surprisal columns each results file correlates with area seen.
 SURPRISAL_COLUMNS: Final[tuple[str, ...]] = ("surprisal", "novel_surprisal", "explore_surprisal")
+#: The board's record of its withdrawn rows, in ``benchmark/`` (:func:`withdraw`).
+WITHDRAWN_FILE: Final[str] = "withdrawn.json"
 
 
 def spearman(xs: list[float | None], ys: list[float | None]) -> float | None:
@@ -518,8 +521,69 @@ def write_leaderboard(results_dir: Path, path: Path) -> Path:
         lines += ["Rows without their submission in `benchmark/submissions/` (published before the board kept "
                   "them, and their runs are gone), which no one can re-verify until they are run again: "
                   + ", ".join(f"`{stem}`" for stem in unkept) + ".", ""]
+    gone = withdrawn(results_dir)
+    if gone:
+        lines += ["## Withdrawn rows", "",
+                  "Taken off the board by `benchmark/publish.py --withdraw`, with the reason; each one's last results "
+                  "file is in the repository's history (`git log -- benchmark/results/<row>.json`).", ""]
+        lines += [f"- `{w['row']}` ({w['date']}): {w['why']}" for w in gone]
+        lines.append("")
     path.write_text("\n".join(lines))
     return path
+
+
+class WithdrawnRow(Document):
+    """One entry of ``benchmark/withdrawn.json`` (:func:`withdraw`)."""
+
+    row: NonEmptyStr
+    date: NonEmptyStr
+    why: NonEmptyStr
+
+
+def withdrawn(results_dir: Path) -> list[dict[str, str]]:
+    """The board's withdrawn rows (``benchmark/withdrawn.json`` beside ``results_dir``): each
+    ``row`` (``<name>-<set>``), ``date`` and ``why``, oldest first; a bad file raises
+    :class:`PublishRefusedError` naming it."""
+    path = results_dir.parent / WITHDRAWN_FILE
+    if not path.is_file():
+        return []
+    fix = "; restore it from the repository (git checkout -- benchmark/withdrawn.json)"
+    doc = parse_json(path.read_bytes(), str(path), PublishRefusedError, fix)
+    if not isinstance(doc, list):
+        raise PublishRefusedError(f"{path}: expected a list of withdrawn rows, got {type(doc).__name__}{fix}")
+    return [validate(WithdrawnRow, w, f"{path}[{i}]", PublishRefusedError, fix, "a withdrawn row").model_dump()
+            for i, w in enumerate(doc)]
+
+
+def withdraw(checkout: Path, row: str, why: str, date: str) -> Path:
+    """Take the row ``row`` (``<name>-<set>``, its results file's stem) off the board of the
+    ex2-gym checkout ``checkout``: remove its results file, its submission and its replay's
+    report, record ``row``, ``date`` and ``why`` in ``benchmark/withdrawn.json``, and regenerate
+    ``leaderboard.md`` (which lists the withdrawn rows) and the leaderboard page. For a row that
+    can no longer be verified, or that a maintainer withdraws; the history keeps its files.
+    Raises :class:`PublishRefusedError` for an unknown row or an empty reason."""
+    from ex2_gym.evaluation.html import write_board_page
+
+    results_dir, board = checkout / "benchmark" / "results", checkout / "leaderboard.md"
+    if not board.is_file() or not results_dir.is_dir():
+        raise PublishRefusedError(f"{checkout} is not an ex2-gym checkout (no leaderboard.md and benchmark/results/)")
+    target = results_dir / f"{row}.json"
+    if not target.is_file():
+        rows = ", ".join(sorted(f.stem for f in results_dir.glob("*.json")))
+        raise PublishRefusedError(f"--withdraw {row!r}: no such row ({target} is missing); the board's rows are "
+                                  f"{rows}")
+    if not why.strip():
+        raise PublishRefusedError(f"--withdraw {row!r}: give the reason with --why \"...\" (it goes on the board)")
+    submissions, page = board_paths(board)
+    gone = [w for w in withdrawn(results_dir) if w["row"] != row] + [{"row": row, "date": date, "why": why.strip()}]
+    record = results_dir.parent / WITHDRAWN_FILE
+    tmp = record.with_name(record.name + ".tmp")
+    tmp.write_text(json.dumps(gone, indent=1, ensure_ascii=False) + "\n")
+    tmp.replace(record)
+    for f in (target, submissions / f"{row}.ex2sub", page.parent / "reports" / f"{row}.html"):
+        f.unlink(missing_ok=True)
+    write_board_page(results_dir, page, submissions)
+    return write_leaderboard(results_dir, board)
 
 
 def summaries(results: dict[str, Any]) -> dict[str, Summary]:
@@ -539,7 +603,8 @@ def publish(checkout: Path, results_path: Path, results: dict[str, Any], doc: di
     its own steps and checksum), never over a published result with more episodes; raises
     :class:`PublishRefusedError` otherwise. With the replayed ``submission``, its actions and
     captions go to ``benchmark/submissions/<row>.ex2sub`` (the row's evidence, which anyone
-    replays); the run's ``report`` (``report.html``) goes to ``docs/board/reports/<row>.html``."""
+    replays); the run's ``report`` (``report.html``) goes to ``docs/board/reports/<row>.html``. A
+    withdrawn row (:func:`withdraw`) published again leaves ``benchmark/withdrawn.json``."""
     import shutil
 
     from ex2_gym.evaluation.episodes import SHIPPED_SETS, shipped_set
@@ -567,8 +632,12 @@ def publish(checkout: Path, results_path: Path, results: dict[str, Any], doc: di
         if old.get("episodes", 0) > results["episodes"]:
             raise PublishRefusedError(f"{target} holds {old['episodes']} episodes and this run "
                                       f"{results['episodes']}; rerun with at least as many episodes to replace it")
+    gone = withdrawn(results_dir)  # a bad record refuses before anything is written
     results_dir.mkdir(parents=True, exist_ok=True)
     shutil.copy(results_path, target)
+    if any(w["row"] == stem for w in gone):  # published again: no longer withdrawn
+        (results_dir.parent / WITHDRAWN_FILE).write_text(
+            json.dumps([w for w in gone if w["row"] != stem], indent=1, ensure_ascii=False) + "\n")
     submissions, page = board_paths(board)
     if submission is not None:
         submissions.mkdir(parents=True, exist_ok=True)
