@@ -328,7 +328,9 @@ def test_publishing_is_a_checkout_script_that_takes_only_the_replay_of_that_file
     assert "| random |" not in board and "- `random-test-216` (" in board and "its submission was lost" in board
     assert not (checkout / "benchmark" / "results" / "random-test-216.json").exists()
     assert not (checkout / "benchmark" / "submissions" / "random-test-216.ex2sub").exists()
-    assert "random-test-216" not in (checkout / "docs" / "board" / "index.html").read_text()
+    page = (checkout / "docs" / "board" / "index.html").read_text()
+    assert 'data-name="random"' not in page and "<code>random-test-216</code>" in page
+    assert "its submission was lost" in page
     record = checkout / "benchmark" / "withdrawn.json"
     kept = record.read_text()
     record.write_text('[{"row": "random-test-216", "date": "2026-12-22"}]')  # a damaged record: nothing written

@@ -248,8 +248,11 @@ def board_rows(results: list[dict[str, Any]], reports: Path, submissions: Path) 
 def write_board_page(results_dir: Path, page: Path, submissions: Path) -> Path:
     """Write the leaderboard page ``page`` (``docs/board/index.html``) from every results file
     in ``results_dir``; its rows link to ``reports/<name>-<set>.html`` beside the page and to
-    the submissions in ``submissions`` (module docstring)."""
+    the submissions in ``submissions`` (module docstring). The withdrawn rows
+    (:func:`ex2_gym.evaluation.report.withdraw`) are listed below the table, with the reason."""
     import os
+
+    from ex2_gym.evaluation.report import withdrawn
 
     results = [json.loads(f.read_text()) for f in sorted(results_dir.glob("*.json"))]
     page.parent.mkdir(parents=True, exist_ok=True)
@@ -257,7 +260,7 @@ def write_board_page(results_dir: Path, page: Path, submissions: Path) -> Path:
     to_subs = Path(os.path.relpath(submissions, page.parent)).as_posix()
     html = _environment().get_template("board.html.j2").render(
         rows=rows, sets=sorted({r["set"] for r in rows}), tracks=sorted({r["track"] for r in rows}),
-        submissions=to_subs)
+        submissions=to_subs, withdrawn=withdrawn(results_dir))
     tmp = page.with_name(page.name + ".tmp")
     tmp.write_text(html, encoding="utf-8")
     tmp.replace(page)
