@@ -9,12 +9,15 @@ import subprocess
 from pathlib import Path
 
 SCRIPT = Path(__file__).parents[1] / "baselines" / "checkpoints" / "in_training.sh"
+#: A guard against a hung script, not a timing: packing a state starts torch, which on a machine
+#: busy with a training took over 60 s.
+HANG_S = 900
 
 
 def _run(root: Path, *args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     env = (os.environ if env is None else env) | {"IN_TRAINING_RUNS": "v3-curiosity-depth captions"}
     return subprocess.run(["bash", str(root / "baselines" / "checkpoints" / "in_training.sh"), *args],
-                          capture_output=True, text=True, timeout=60, env=env)
+                          capture_output=True, text=True, timeout=HANG_S, env=env)
 
 
 def _commit(root: Path, *paths: Path) -> None:
