@@ -575,7 +575,8 @@ def withdraw(checkout: Path, row: str, why: str, date: str) -> Path:
     if not why.strip():
         raise PublishRefusedError(f"--withdraw {row!r}: give the reason with --why \"...\" (it goes on the board)")
     submissions, page = board_paths(board)
-    gone = [w for w in withdrawn(results_dir) if w["row"] != row] + [{"row": row, "date": date, "why": why.strip()}]
+    reason = " ".join(why.split())  # one line on the board
+    gone = [w for w in withdrawn(results_dir) if w["row"] != row] + [{"row": row, "date": date, "why": reason}]
     record = results_dir.parent / WITHDRAWN_FILE
     tmp = record.with_name(record.name + ".tmp")
     tmp.write_text(json.dumps(gone, indent=1, ensure_ascii=False) + "\n")
