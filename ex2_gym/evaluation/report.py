@@ -555,6 +555,13 @@ def withdrawn(results_dir: Path) -> list[dict[str, str]]:
             for i, w in enumerate(doc)]
 
 
+def _write_withdrawn(results_dir: Path, rows: list[dict[str, str]]) -> None:
+    record = results_dir.parent / WITHDRAWN_FILE
+    tmp = record.with_name(record.name + ".tmp")
+    tmp.write_text(json.dumps(rows, indent=1, ensure_ascii=False) + "\n")
+    tmp.replace(record)
+
+
 def withdraw(checkout: Path, row: str, why: str, date: str) -> Path:
     """Take the row ``row`` (``<name>-<set>``, its results file's stem) off the board of the
     ex2-gym checkout ``checkout``: remove its results file, its submission and its replay's
@@ -577,10 +584,7 @@ def withdraw(checkout: Path, row: str, why: str, date: str) -> Path:
     submissions, page = board_paths(board)
     reason = " ".join(why.split())  # one line on the board
     gone = [w for w in withdrawn(results_dir) if w["row"] != row] + [{"row": row, "date": date, "why": reason}]
-    record = results_dir.parent / WITHDRAWN_FILE
-    tmp = record.with_name(record.name + ".tmp")
-    tmp.write_text(json.dumps(gone, indent=1, ensure_ascii=False) + "\n")
-    tmp.replace(record)
+    _write_withdrawn(results_dir, gone)
     for f in (target, submissions / f"{row}.ex2sub", page.parent / "reports" / f"{row}.html"):
         f.unlink(missing_ok=True)
     write_board_page(results_dir, page, submissions)
@@ -637,8 +641,7 @@ def publish(checkout: Path, results_path: Path, results: dict[str, Any], doc: di
     results_dir.mkdir(parents=True, exist_ok=True)
     shutil.copy(results_path, target)
     if any(w["row"] == stem for w in gone):  # published again: no longer withdrawn
-        (results_dir.parent / WITHDRAWN_FILE).write_text(
-            json.dumps([w for w in gone if w["row"] != stem], indent=1, ensure_ascii=False) + "\n")
+        _write_withdrawn(results_dir, [w for w in gone if w["row"] != stem])
     submissions, page = board_paths(board)
     if submission is not None:
         submissions.mkdir(parents=True, exist_ok=True)
