@@ -5,7 +5,6 @@ from __future__ import annotations
 import copy
 import gzip
 import json
-import re
 
 import pytest
 
@@ -242,33 +241,29 @@ def test_a_row_is_re_verified_against_its_results_with_or_without_claims(runs, t
     assert "content checksum" in capsys.readouterr().err
 
 
-def test_every_board_row_with_evidence_has_its_submission_and_replays_to_its_scores(tmp_path):
-    """``benchmark/submissions/<row>.ex2sub`` is each board row's evidence: its content checksum
-    is the one its results record, and replaying some of its episodes gives the row's scores."""
+def test_every_board_row_has_its_submission_and_replays_to_its_scores(tmp_path):
+    """``benchmark/submissions/<row>.ex2sub`` is each board row's evidence: every row has one,
+    its content checksum is the one the row's results record, and replaying some of its
+    episodes gives the row's scores."""
     from pathlib import Path
 
     from ex2_gym.evaluation.scoring import row_disagreement
     from ex2_gym.evaluation.submission import content_sha256, write_submission
 
     root = Path(__file__).resolve().parents[1]
-    evidenced, unkept = [], []
-    for f in sorted((root / "benchmark" / "results").glob("*.json")):
+    rows = sorted((root / "benchmark" / "results").glob("*.json"))
+    for f in rows:
         v = json.loads(f.read_text()).get("verification") or {}
         sub = root / "benchmark" / "submissions" / f"{f.stem}.ex2sub"
-        if v.get("content_sha256") is None:  # published before the board kept its submissions
-            assert not sub.exists(), f"{sub} is there but {f.name} records no content checksum"
-            unkept.append(f.stem)
-            continue
+        assert v.get("content_sha256"), f"{f.name} records no content checksum: replay its submission and publish it"
+        assert sub.is_file(), f"{f.name} has no submission {sub.name}"
         doc, _ = read_submission(sub)
         assert content_sha256(doc) == v["content_sha256"], f.name
         assert all(set(e) <= {"id", "actions", "captions"} for e in doc["episodes"]), f"{sub}: claims left in"
-        evidenced.append(f.stem)
-    assert {"random-test-216", "bump-test-216", "frontier-test-216", "coverage-test-216"} <= set(evidenced)
-    board = (root / "leaderboard.md").read_text()  # the board names the rows no one can re-verify
-    listed = board.split("Rows without their submission")[1:]
-    assert bool(listed) == bool(unkept)
-    if listed:
-        assert set(re.findall(r"`([^`]+)`", listed[0].split("\n")[0])) - {"benchmark/submissions/"} == set(unkept)
+    assert {"random-test-216", "bump-test-216", "frontier-test-216", "coverage-test-216"} <= {f.stem for f in rows}
+    subs = {f.stem for f in (root / "benchmark" / "submissions").glob("*.ex2sub")}
+    assert subs == {f.stem for f in rows}, "a submission without its board row"
+    assert "Rows without their submission" not in (root / "leaderboard.md").read_text()
     doc, _ = read_submission(root / "benchmark" / "submissions" / "random-test-216.ex2sub")
     write_submission(doc | {"episodes": doc["episodes"][:2], "partial": True},  # two episodes keep the test short
                      tmp_path / "two.ex2sub")

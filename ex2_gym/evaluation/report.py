@@ -469,8 +469,8 @@ def write_leaderboard(results_dir: Path, path: Path) -> Path:
              "`benchmark/results/*.json`; never edited by hand. *verified*: `replayed` rows were scored by "
              "replaying a submission's actions in the environment (`ex2-bench score`); `self-reported` rows "
              "come from the runner's own records. Each replayed row's submission is "
-             "`benchmark/submissions/<row>.ex2sub` (rows published before the board kept them have none yet); "
-             "anyone re-verifies a row with `ex2-bench score benchmark/submissions/<row>.ex2sub --against "
+             "`benchmark/submissions/<row>.ex2sub`; anyone re-verifies a row with "
+             "`ex2-bench score benchmark/submissions/<row>.ex2sub --against "
              "benchmark/results/<row>.json`. The browsable page, with each row's replay report: "
              "`docs/board/index.html`.",
              "Ranked by area seen (m² of floor seen in the episode). Exploration surprisal counts each step's "
