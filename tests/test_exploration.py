@@ -185,6 +185,9 @@ def test_a_privileged_agent_runs_in_its_own_track(tmp_path):
     assert "privileged track" in board and board.index("| plain |") < board.index("privileged track")
     assert "exploration surprisal" in board and "Spearman correlation with area seen over the episodes" in board
     assert "against the random agent" not in board  # no random row here
+    assert "scored v2" not in board  # the legend names v2 rows only when the board has one
+    (tmp_path / "results" / "b.json").write_text(json.dumps(std | {"version": 2}))
+    assert "Rows marked *scored v2*" in write_leaderboard(tmp_path / "results", tmp_path / "board.md").read_text()
 
 
 def test_the_board_says_which_runs_see_more_or_less_than_random(tmp_path):

@@ -478,9 +478,10 @@ def write_leaderboard(results_dir: Path, path: Path) -> Path:
              "newly seen area over the 1.14 m² one 15° turn reveals in open floor, capped at 1), so a step "
              "that shows nothing new earns nothing however new its pose; the paper's measure counts every "
              "step and is kept for comparison with the paper, although an agent that never moves wins it "
-             "(docs/benchmark.md, \"What each column rewards\"). Rows marked *scored v2* were scored before "
-             "that column existed (results version 2, whose novel-view surprisal an agent circling in one spot games) "
-             "and show – there: rerun them to compare. Surprisal "
+             "(docs/benchmark.md, \"What each column rewards\")." + (
+                 " Rows marked *scored v2* were scored before that column existed (results version 2, whose "
+                 "novel-view surprisal an agent circling in one spot games) and show – there: rerun them to "
+                 "compare." if any(r.get("version", 1) < 3 for r in results) else "") + " Surprisal "
              "is the reference model's (`" + (results[0]["reference"] if results else "") +
              "`), summed over windows of 20 steps and averaged; means ± 95 % confidence intervals over "
              "episodes. Control agents (spin, alternate, edge_jitter, bump, circle) stay on the board to show what "
