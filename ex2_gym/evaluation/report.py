@@ -481,7 +481,7 @@ def write_leaderboard(results_dir: Path, path: Path) -> Path:
              "(docs/benchmark.md, \"What each column rewards\")." + (
                  " Rows marked *scored v2* were scored before that column existed (results version 2, whose "
                  "novel-view surprisal an agent circling in one spot games) and show – there: rerun them to "
-                 "compare." if any(r.get("version", 1) < 3 for r in results) else "") + " Surprisal "
+                 "compare." if any(r.get("version", 1) < RESULTS_VERSION for r in results) else "") + " Surprisal "
              "is the reference model's (`" + (results[0]["reference"] if results else "") +
              "`), summed over windows of 20 steps and averaged; means ± 95 % confidence intervals over "
              "episodes. Control agents (spin, alternate, edge_jitter, bump, circle) stay on the board to show what "
