@@ -161,3 +161,75 @@ def test_the_committed_board_page_links_every_row_to_its_evidence():
         assert f'data-name="{json.loads(f.read_text())["name"]}"' in html, f.name
     for href in re.findall(r'href="([^"#]+)"', html):
         assert (page.parent / href).resolve().is_file(), href
+
+
+#: Submitted text that would run as script if a page took it as markup (issue 44).
+HOSTILE = '"\'><img src=x onerror="window.__pwned=1"><script>window.__pwned=2</script><svg onload="window.__pwned=3">'
+
+
+def _inert(driver) -> None:
+    """No injected script ran, and the hostile text shows as text."""
+    assert driver.execute_script("return window.__pwned === undefined")
+    assert 'onerror="window.__pwned=1"' in driver.find_element("tag name", "body").text
+    _check_offline_and_quiet(driver)  # nor did its <img src=x> load anything
+
+
+def test_hostile_text_in_every_field_of_a_run_report_is_inert(browser, mini_run, tmp_path):
+    """Every text of results.json and the records that reaches report.html (name, agent spec and
+    options, track, reference, captioner spec, options and provenance, captions, house names)
+    carries markup that would run script; the page shows it as text, and runs none of it."""
+    from ex2_gym.evaluation.html import write_run_report
+    from ex2_gym.evaluation.records import read_record
+    from ex2_gym.scenes import load_scene
+
+    results = json.loads((mini_run / "results.json").read_text())
+    records = [read_record(p) for p in sorted((mini_run / "records").rglob("*.json"))]
+    results.update(name="x" + HOSTILE, track="standard" + HOSTILE, reference="ref" + HOSTILE,
+                   agent={"spec": "agents" + HOSTILE, "options": {"k" + HOSTILE: HOSTILE}})
+    cap = results["speech"]["captioner"]
+    cap.update(spec="cap" + HOSTILE, options={"o" + HOSTILE: HOSTILE}, provenance={"commands": [HOSTILE]})
+    for r in records:
+        r["scene"] += HOSTILE
+        r["captioner"] = dict(cap)
+        for d in r["decisions"]:
+            if d.get("text"):
+                d["text"] = "a chair " + HOSTILE
+    for p in results["per_episode"]:
+        p["episode"] += HOSTILE
+    for r in records:
+        r["episode"] += HOSTILE
+    page = write_run_report(tmp_path, results, records, load=lambda s: load_scene(s.replace(HOSTILE, "")))
+    _open(browser, page)
+    _inert(browser)
+    rows = browser.find_elements("css selector", "#episodes tbody tr")
+    rows[-1].click()  # the map's title takes the hostile episode and house names as text
+    assert HOSTILE.split(">")[0] in browser.find_element("id", "map-title").text
+    assert browser.execute_script("return window.__pwned === undefined")
+
+
+def test_hostile_text_on_the_board_page_is_inert(browser, tmp_path):
+    """The board page's fields (name, agent spec and options, captioner, track, withdrawn rows)
+    carry markup; it shows as text. And even markup that got past the escaping does not run:
+    the page's Content-Security-Policy allows only its own scripts, by their hashes."""
+    from ex2_gym.evaluation.html import write_board_page
+
+    root = Path(__file__).resolve().parents[1]
+    results_dir = tmp_path / "benchmark" / "results"
+    results_dir.mkdir(parents=True)
+    doc = json.loads((root / "benchmark" / "results" / "random-test-216.json").read_text())
+    doc.update(name="x" + HOSTILE, track="t" + HOSTILE, agent={"spec": "a" + HOSTILE, "options": {"k": HOSTILE}},
+               speech={"captioner": {"spec": "c" + HOSTILE}, "columns": {}})
+    (results_dir / "hostile-test-216.json").write_text(json.dumps(doc))
+    (results_dir.parent / "withdrawn.json").write_text(json.dumps([{"row": "r" + HOSTILE, "date": "d" + HOSTILE,
+                                                                     "why": HOSTILE}]))
+    page = write_board_page(results_dir, tmp_path / "board" / "index.html", tmp_path / "submissions")
+    _open(browser, page)
+    _inert(browser)
+    html = page.read_text()
+    head, body = html.split("</head>", 1)
+    page.write_text(head + "</head>" + body.replace("<body>", "<body>" + HOSTILE, 1))  # as if escaping failed
+    _open(browser, page)
+    assert browser.execute_script("return window.__pwned === undefined")
+    head = next(h for h in browser.find_elements("css selector", "#board thead th") if h.text.startswith("area"))
+    head.click()  # the page's own script still runs: it sorts
+    assert head.get_attribute("aria-sort") == "descending"

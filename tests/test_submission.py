@@ -336,3 +336,65 @@ def test_publishing_is_a_checkout_script_that_takes_only_the_replay_of_that_file
     assert publish.main(args) == 0
     board = (checkout / "leaderboard.md").read_text()
     assert "| random |" in board and "Withdrawn rows" not in board
+
+
+def test_withdraw_takes_a_board_row_by_name_and_nothing_outside_the_board(tmp_path, capsys):
+    """``--withdraw`` names a row, never a path: names that lead out of ``benchmark/results/``
+    (to the withdrawn record, a checkpoint's manifest, an absolute path) are refused, and
+    every file is left as it was (issue 44)."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("publish", root / "benchmark" / "publish.py")
+    publish = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(publish)
+    checkout = tmp_path / "checkout"
+    (checkout / "benchmark" / "results").mkdir(parents=True)
+    (checkout / "leaderboard.md").write_text("old board\n")
+    row = (root / "benchmark" / "results" / "random-test-216.json").read_text()
+    (checkout / "benchmark" / "results" / "random-test-216.json").write_text(row)
+    outside = {checkout / "benchmark" / "withdrawn.json": "[]\n",
+               checkout / "baselines" / "checkpoints" / "ex2.json": "{}\n",
+               tmp_path / "elsewhere.json": "{}\n"}
+    for path, text in outside.items():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    (checkout / "benchmark" / "results" / "linked.json").symlink_to(tmp_path / "elsewhere.json")
+    for name in ("../withdrawn", "../../baselines/checkpoints/ex2", str(tmp_path / "elsewhere"), "linked",
+                 "random-test-216/../random-test-216", ""):
+        assert publish.main(["--withdraw", name, "--why", "x", "--checkout", str(checkout)]) == 2, name
+        err = capsys.readouterr().err
+        assert "no such row" in err and "never a path" in err and "random-test-216" in err
+    for path, text in outside.items():
+        assert path.read_text() == text, path
+    assert (checkout / "benchmark" / "results" / "random-test-216.json").read_text() == row
+    assert (checkout / "leaderboard.md").read_text() == "old board\n"
+
+
+def test_leaderboard_markdown_keeps_declared_text_as_text(tmp_path):
+    """Text a submission declares (a captioner's provenance) and a withdrawal's reason reach
+    ``leaderboard.md``, which the docs site renders as Markdown: they come out as text, never as
+    HTML (issue 44)."""
+    import shutil
+    from pathlib import Path
+
+    import markdown
+
+    from ex2_gym.evaluation.report import write_leaderboard
+
+    root = Path(__file__).resolve().parents[1]
+    hostile = '<img src=x onerror="alert(1)"> `<script>alert(2)</script>` | cell'
+    results_dir = tmp_path / "benchmark" / "results"
+    results_dir.mkdir(parents=True)
+    name = "ex2+transformer-L2-test-216.json"
+    doc = json.loads((root / "benchmark" / "results" / name).read_text())
+    doc["speech"]["captioner"]["provenance"] = {"layers": 2, "note": hostile, "commands": [f"x train {hostile}"]}
+    (results_dir / name).write_text(json.dumps(doc))
+    shutil.copy(root / "benchmark" / "results" / "random-test-216.json", results_dir)
+    gone = [{"row": "old", "date": "2026-12-22", "why": hostile}]
+    (results_dir.parent / "withdrawn.json").write_text(json.dumps(gone))
+    board = write_leaderboard(results_dir, tmp_path / "leaderboard.md").read_text()
+    html = markdown.markdown(board, extensions=["tables"])
+    assert "<img" not in html and "<script" not in html
+    assert "&lt;img src=x onerror" in html  # shown, as text

@@ -51,10 +51,32 @@ EPISODE_COLUMNS: Final[tuple[tuple[str, str], ...]] = (
 def _environment():  # type: ignore[no-untyped-def]
     from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescape
 
-    env = Environment(loader=PackageLoader("ex2_gym", "evaluation/templates"), autoescape=select_autoescape(["html"]),
+    # every template is HTML or is included into one (``*.html.j2``, ``_*.j2``): escape them all,
+    # so that no submitted text (names, specs, options, captions) is markup on a page
+    env = Environment(loader=PackageLoader("ex2_gym", "evaluation/templates"),
+                      autoescape=select_autoescape(default=True, default_for_string=True),
                       undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True)
     env.filters["num"] = _num
     return env
+
+
+#: Where the pages' Content-Security-Policy goes (the first ``<meta>`` of each template's head).
+CSP_PLACEHOLDER: Final[str] = "__EX2_GYM_CSP__"
+
+
+def with_csp(html: str) -> str:
+    """``html`` with its Content-Security-Policy filled in: nothing loads from anywhere
+    (``default-src 'none'``), images only from the page's own ``data:`` URIs, and the only
+    scripts that run are the page's own ``<script>`` elements, each allowed by its SHA-256, so
+    an inline event handler (``onerror=…``) or a script that a text smuggled in never runs."""
+    import hashlib
+    import re
+
+    hashes = sorted({"'sha256-" + base64.b64encode(hashlib.sha256(body.encode("utf-8")).digest()).decode("ascii") + "'"
+                     for body in re.findall(r"<script>(.*?)</script>", html, flags=re.S)})
+    policy = ("default-src 'none'; img-src data:; style-src 'unsafe-inline'; base-uri 'none'; form-action 'none'; "
+              f"script-src {' '.join(hashes) or chr(39) + 'none' + chr(39)}")
+    return html.replace(CSP_PLACEHOLDER, policy, 1)
 
 
 def _num(v: float | None, digits: int = 2) -> str:
@@ -212,7 +234,8 @@ def write_run_report(out: Path, results: dict[str, Any], records: list[dict[str,
         sha=(results.get("verification") or {}).get("submission_sha256"), summary=_summary_cells(results),
         motion=motion_line(records), speech=_speech_rows(results), provenance=provenance_lines([results]),
         captioner=(results.get("speech") or {}).get("captioner"), columns=EPISODE_COLUMNS, episodes=episodes,
-        decisions=_decisions(records, load), data=_script_json(data))
+        decisions=_decisions(records, load), data=_script_json(data), csp=CSP_PLACEHOLDER)
+    html = with_csp(html)
     path = out / "report.html"
     tmp = path.with_name("report.html.tmp")
     tmp.write_text(html, encoding="utf-8")
@@ -260,7 +283,8 @@ def write_board_page(results_dir: Path, page: Path, submissions: Path) -> Path:
     to_subs = Path(os.path.relpath(submissions, page.parent)).as_posix()
     html = _environment().get_template("board.html.j2").render(
         rows=rows, sets=sorted({r["set"] for r in rows}), tracks=sorted({r["track"] for r in rows}),
-        submissions=to_subs, withdrawn=withdrawn(results_dir))
+        submissions=to_subs, withdrawn=withdrawn(results_dir), csp=CSP_PLACEHOLDER)
+    html = with_csp(html)
     tmp = page.with_name(page.name + ".tmp")
     tmp.write_text(html, encoding="utf-8")
     tmp.replace(page)

@@ -241,7 +241,15 @@ def _one_line(text: str) -> str:
     backticks but the ones that open and close it."""
     inner = text[1:-1] if len(text) > 1 and text[0] == text[-1] == "`" else None
     clean = " ".join((inner if inner is not None else text).replace("`", "'").split())
-    return f"`{clean}`" if inner is not None else clean
+    return f"`{clean}`" if inner is not None else markdown_text(clean)
+
+
+def markdown_text(text: str) -> str:
+    """A declared text as plain Markdown text on one line: its HTML escaped (the docs site
+    renders ``leaderboard.md``, where raw HTML would be markup), its table bars escaped."""
+    import html
+
+    return html.escape(" ".join(text.split()), quote=False).replace("|", "\\|")
 
 
 _PROVENANCE_SHOWN: Final[frozenset[str]] = frozenset(
@@ -527,7 +535,8 @@ def write_leaderboard(results_dir: Path, path: Path) -> Path:
         lines += ["## Withdrawn rows", "",
                   "Taken off the board by `benchmark/publish.py --withdraw`, with the reason; each one's last results "
                   "file is in the repository's history (`git log -- benchmark/results/<row>.json`).", ""]
-        lines += [f"- `{w['row']}` ({w['date']}): {w['why']}" for w in gone]
+        lines += [f"- {_one_line('`' + w['row'] + '`')} ({markdown_text(w['date'])}): {markdown_text(w['why'])}"
+                  for w in gone]
         lines.append("")
     path.write_text("\n".join(lines))
     return path
@@ -575,11 +584,11 @@ def withdraw(checkout: Path, row: str, why: str, date: str) -> Path:
     results_dir, board = checkout / "benchmark" / "results", checkout / "leaderboard.md"
     if not board.is_file() or not results_dir.is_dir():
         raise PublishRefusedError(f"{checkout} is not an ex2-gym checkout (no leaderboard.md and benchmark/results/)")
+    rows = sorted(f.stem for f in results_dir.glob("*.json") if f.is_file() and not f.is_symlink())
+    if row not in rows:  # a name, never a path: nothing outside the board's own files is touched
+        raise PublishRefusedError(f"--withdraw {row!r}: no such row (a row is a results file's stem in "
+                                  f"{results_dir}, never a path); the board's rows are {', '.join(rows)}")
     target = results_dir / f"{row}.json"
-    if not target.is_file():
-        rows = ", ".join(sorted(f.stem for f in results_dir.glob("*.json")))
-        raise PublishRefusedError(f"--withdraw {row!r}: no such row ({target} is missing); the board's rows are "
-                                  f"{rows}")
     if not why.strip():
         raise PublishRefusedError(f"--withdraw {row!r}: give the reason with --why \"...\" (it goes on the board)")
     submissions, page = board_paths(board)
