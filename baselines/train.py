@@ -85,6 +85,11 @@ class Args:
     """overrides of CuriosityConfig fields for ablations, ``KEY=VALUE,KEY=VALUE`` (e.g. ``obs_norm=false``)"""
     threads: int = 0
     """torch threads (0: torch's default)"""
+    eval_every: int = 0
+    """steps between evaluations of the policy on the val episode set (:mod:`baselines.train_eval`),
+    at the checkpoints that cross a multiple of it and at the run's first and last; 0: none"""
+    eval_episodes: int = 11
+    """val episodes each evaluation runs (round-robin over the 11 val houses; at most 88)"""
     device: str = "auto"
     """where PPO's policy and the curiosity models run: ``auto`` (a CUDA GPU when torch sees one),
     ``cpu``, ``cuda`` or ``cuda:N``; the envs stay on the CPU. A run may resume on another device"""
@@ -107,6 +112,10 @@ def _number_problem(args: Args) -> str | None:
         return f"--learning-rate {args.learning_rate}: expected a positive step size"
     if not math.isfinite(args.ent_coef) or args.ent_coef < 0:
         return f"--ent-coef {args.ent_coef}: expected a finite coefficient >= 0"
+    if args.eval_every < 0:
+        return f"--eval-every {args.eval_every}: expected a number of steps >= 0 (0: no evaluation)"
+    if not 1 <= args.eval_episodes <= 88:
+        return f"--eval-episodes {args.eval_episodes}: expected 1 to 88 (the val set's episodes; 11 is one per house)"
     if args.warmup_steps < 0:
         return (f"--warmup-steps {args.warmup_steps}: expected a number of steps >= 0 (the {args.recipe} recipe's "
                 "warm-up fits the curiosity module's statistics before training)")
@@ -218,20 +227,23 @@ def make_env_fn(args: Args, rank: int):  # type: ignore[no-untyped-def]
 
 
 def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int,  # type: ignore[no-untyped-def]
-             stop: list[int]):
+             stop: list[int], device: str = "cpu", reestimate: int = 0):
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm import tqdm
 
     class _Monitor(BaseCallback):
-        """Progress bar (steps/s, surprisal), CSV log, periodic checkpoints, curve PNG. A
-        checkpoint is written at the start of a rollout, so that it holds the update of every
-        step it counts; a stop request (``stop`` not empty) ends training there too, once the
-        rollout in progress and its PPO update are done."""
+        """Progress bar (steps/s, surprisal), CSV log, periodic checkpoints, curve PNG, and with
+        ``--eval-every`` the val evaluations (:mod:`baselines.train_eval`; their time is left out
+        of the training's wall time and steps/s). A checkpoint is written at the start of a
+        rollout, so that it holds the update of every step it counts; a stop request (``stop``
+        not empty) ends training there too, once the rollout in progress and its PPO update
+        are done."""
 
         def _on_rollout_start(self) -> None:
             if self.num_timesteps - self.last_ckpt >= args.checkpoint_every:  # after the last rollout's update
                 self.save()
             self.stopping = bool(stop)
+            self.held.next_rollout()
 
         def _on_training_start(self) -> None:
             self.bar = tqdm(total=total, initial=start_step, unit="step", dynamic_ncols=True,
@@ -250,6 +262,9 @@ def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int,  # t
                 self.writer.writerow(["steps", "wall_s", "steps_per_s", "surprisal_mean", "reward_mean",
                                       "forward_loss", "inverse_loss", "episodes", "area_seen_mean"])
             self.wall_before = _read_json(run / "run.json").get("wall_s", 0.0)
+            self.eval_s = 0.0
+            self.held = _HeldWeights(self.model, curiosity, reestimate)
+            self.evaluate()  # the run's first point (step 0, or where it resumes) when none is yet
 
         def _on_step(self) -> bool:
             if self.stopping:  # the step just taken is not trained on: the checkpoint does not count it
@@ -265,7 +280,7 @@ def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int,  # t
             return True
 
         def _on_rollout_end(self) -> None:
-            elapsed = time.perf_counter() - self.t0
+            elapsed = time.perf_counter() - self.t0 - self.eval_s
             sps = (self.num_timesteps - self.steps0) / max(elapsed, 1e-9)
             losses = getattr(self.training_env, "last_losses", None) or {}
             s_mean = float(np.mean(self.surprisal)) if self.surprisal and curiosity is not None else float("nan")
@@ -279,10 +294,14 @@ def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int,  # t
             self.surprisal, self.rewards, self.areas = [], [], []
 
         def save(self) -> None:
-            elapsed = time.perf_counter() - self.t0
+            elapsed = time.perf_counter() - self.t0 - self.eval_s
             save_checkpoint(run, self.model, curiosity, self.training_env, self.wall_before + elapsed)
             self.last_ckpt = self.num_timesteps
+            self.evaluate()
             plot_curve(run)
+
+        def evaluate(self) -> None:
+            self.eval_s += _evaluate(args, run, self.model, curiosity, device, self.bar)
 
         def _on_training_end(self) -> None:
             self.save()
@@ -290,6 +309,49 @@ def _monitor(args: Args, run: Path, curiosity, start_step: int, total: int,  # t
             self.csv.close()
 
     return _Monitor()
+
+
+def _evaluate(args: Args, run: Path, model, curiosity, device: str, bar) -> float:  # type: ignore[no-untyped-def]
+    """With ``--eval-every``, score the policy on val when it is due
+    (:func:`baselines.train_eval.due`); return the seconds it took."""
+    from baselines import train_eval
+
+    steps = int(model.num_timesteps)
+    if not train_eval.due(run, steps, args.eval_every, last_of_run=steps >= args.steps):
+        return 0.0
+    t0 = time.perf_counter()
+    bar.set_description(f"{args.agent}-{args.modality} (evaluating on val)")
+    row = train_eval.evaluate_checkpoint(
+        run, steps, lambda path: export_policy(model, args, run, path, curiosity, steps=steps),
+        args.agent, args.modality, args.eval_episodes, device)
+    bar.set_description(f"{args.agent}-{args.modality}")
+    half = "" if row["area_ci95"] is None else f" ± {row['area_ci95']:.1f}"
+    bar.write(f"val at {steps:,} steps: area {row['area_mean']:.1f}{half} m², "
+              f"paper's surprisal {row['surprisal_mean']:.2f} ({row['wall_s']:.0f} s)")
+    return time.perf_counter() - t0
+
+
+class _HeldWeights:
+    """PPO's and the dynamics models' learning rates at 0 for the first ``rollouts`` rollouts
+    (:meth:`next_rollout` at the start of each), then their own again: Adam's moments are
+    estimated with the weights held still (:data:`MOMENT_ROLLOUTS`)."""
+
+    def __init__(self, model, curiosity, rollouts: int) -> None:  # type: ignore[no-untyped-def]
+        self.model, self.groups = model, [] if curiosity is None else curiosity.optimizer.param_groups
+        self.rollouts, self.saved = rollouts, None
+
+    def next_rollout(self) -> None:
+        if self.rollouts > 0 and self.saved is None:
+            self.saved = (self.model.lr_schedule, [g["lr"] for g in self.groups])
+            self.model.lr_schedule = lambda _: 0.0
+            for g in self.groups:
+                g["lr"] = 0.0
+        elif self.rollouts <= 0 and self.saved is not None:
+            self.model.lr_schedule, rates = self.saved
+            for g, lr in zip(self.groups, rates):
+                g["lr"] = lr
+            self.saved = None
+        self.rollouts -= 1
 
 
 class TrainRun(Document):
@@ -313,7 +375,8 @@ def _read_checkpoint(ckpt: Path, with_curiosity: bool) -> tuple[dict[str, Any], 
     states = []
     for name in ("ppo.pt", "curiosity.pt") if with_curiosity else ("ppo.pt",):
         state = load_weights(ckpt / name, SystemExit, fix, where=f"ex2-train: error: {ckpt / name}")
-        if not isinstance(state, dict) or not needs[name] <= state.keys():
+        need = needs[name] - {"optimizer"} if isinstance(state, dict) and state.get("packed") else needs[name]
+        if not isinstance(state, dict) or not need <= state.keys():
             raise SystemExit(f"ex2-train: error: {ckpt / name}: not an ex2-train checkpoint (it needs "
                              f"{', '.join(sorted(needs[name]))}){fix}")
         states.append(state)
@@ -359,17 +422,109 @@ def save_checkpoint(run: Path, model, curiosity, venv, wall_s: float) -> None:  
     (run / "run.json").write_text(json.dumps(meta, indent=1) + "\n")
 
 
+#: Rollouts trained at a learning rate of 0 after resuming from a packed checkpoint, so that
+#: Adam's moments (dropped by :func:`pack_checkpoint`) are estimated again with the weights held
+#: still: PPO's ``n_epochs`` x (rollout / ``batch_size``) steps and the dynamics models' steps of
+#: each (without them every weight would move by the full learning rate in the first steps).
+MOMENT_ROLLOUTS = 4
+
+#: What a packed checkpoint says of itself (``packed`` in ``ppo.pt`` and ``curiosity.pt``).
+PACKED = {"version": 1, "weights": "float16", "moments": "dropped, estimated again on resume"}
+
+
+def _half(state: dict[str, Any]) -> dict[str, Any]:
+    """``state`` with each float32 tensor in float16; tensors that share storage (SB3's policy
+    names its shared feature extractor three times) still share it, so it is stored once."""
+    import torch
+
+    done: dict[int, Any] = {}
+    out = {}
+    for key, value in state.items():
+        if isinstance(value, torch.Tensor) and value.dtype == torch.float32:
+            ptr = value.untyped_storage().data_ptr()
+            if ptr not in done or done[ptr][0].shape != value.shape:
+                done[ptr] = (value, value.half())
+            value = done[ptr][1]
+        out[key] = value
+    return out
+
+
+def _sha256_of(tensors: list[Any]) -> str:
+    digest = hashlib.sha256()
+    for t in tensors:
+        digest.update(t.detach().cpu().contiguous().numpy().tobytes())
+    return digest.hexdigest()
+
+
+def pack_checkpoint(ckpt: Path, out: Path) -> int:
+    """Write a run's ``checkpoint/`` packed into ``out`` (``in_training.sh save`` carries it between
+    machines): the policy and the dynamics models in float16, without the optimisers' moments,
+    and without the curiosity module's fixed random features φ (rebuilt from their seed on resume,
+    checked against the SHA-256 kept here); φ's observation statistics, η and the reward
+    normaliser as they are. The training resumes from it (:data:`MOMENT_ROLLOUTS`). Returns
+    the bytes written."""
+    import torch
+
+    from ex2_gym.schema import load_weights
+
+    out.mkdir(parents=True, exist_ok=True)
+    fix = "; pack a run's checkpoint/ folder (ex2-train writes ppo.pt and, for curiosity agents, curiosity.pt)"
+    ppo = load_weights(ckpt / "ppo.pt", SystemExit, fix, where=f"ex2-train pack: error: {ckpt / 'ppo.pt'}")
+    packed = ppo.get("packed") if isinstance(ppo, dict) else None
+    written = 0
+    for name in ("ppo.pt", "curiosity.pt"):
+        if not (ckpt / name).is_file():
+            continue
+        state = ppo if name == "ppo.pt" else load_weights(ckpt / name, SystemExit, fix,
+                                                          where=f"ex2-train pack: error: {ckpt / name}")
+        if packed:
+            doc = state
+        elif name == "ppo.pt":
+            doc = {"policy": _half(state["policy"]), "num_timesteps": state["num_timesteps"],
+                   "n_updates": state["n_updates"], "packed": PACKED}
+        else:
+            weights = state["curiosity"]
+            phi = sorted(k for k in weights if k.startswith("phi.net."))
+            doc = {"curiosity": _half({k: v for k, v in weights.items() if k not in phi}),
+                   "phi_sha256": _sha256_of([weights[k] for k in phi]), "phi_keys": phi,
+                   "normaliser": state["normaliser"], "packed": PACKED}
+        tmp = out / (name + ".tmp")
+        torch.save(doc, tmp)
+        tmp.replace(out / name)
+        written += (out / name).stat().st_size
+    return written
+
+
+def _load_packed_curiosity(curiosity, state: dict[str, Any],  # type: ignore[no-untyped-def]
+                           where: Path) -> None:
+    """Load a packed ``curiosity.pt`` into ``curiosity``: φ is the one it was built with (its
+    seed's), checked against the packed SHA-256; the rest is cast back to its own dtypes."""
+    own = curiosity.state_dict()
+    if _sha256_of([own[k] for k in state["phi_keys"]]) != state["phi_sha256"]:
+        raise SystemExit(f"ex2-train: error: {where}: the random features φ built from this run's seed differ "
+                         "from the packed run's (another torch or CuriosityConfig.features_seed); resume it where it "
+                         "was packed, or train into a new --out")
+    curiosity.load_state_dict(own | {k: v.to(own[k].dtype) for k, v in state["curiosity"].items()})
+
+
 def plot_curve(run: Path) -> None:
+    """``curve.png``: the training signal per step and the area seen per finished training
+    episode, and with ``eval.csv`` (``--eval-every``) the val evaluations beside them: area
+    seen and the paper's surprisal (Section IV-C) with the exploration surprisal, each a mean
+    over the val episodes with its 95 % interval."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from baselines.train_eval import read_evals
+
     rows = list(csv.DictReader((run / "progress.csv").open()))
     if not rows:
         return
+    evals = read_evals(run)
     steps = [int(r["steps"]) for r in rows]
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    fig, axes = plt.subplots(1, 4 if evals else 2, figsize=(20 if evals else 10, 3.5))
     if all(r["surprisal_mean"] == "nan" for r in rows):  # --agent coverage
         axes[0].plot(steps, [float(r["reward_mean"]) for r in rows])
         axes[0].set_title("mean coverage reward per step (m² newly seen)")
@@ -379,7 +534,22 @@ def plot_curve(run: Path) -> None:
     area = [(s, float(r["area_seen_mean"])) for s, r in zip(steps, rows) if r["area_seen_mean"] != "nan"]
     if area:
         axes[1].plot(*zip(*area), "o-")
-    axes[1].set_title("area seen per finished episode (m²)")
+    axes[1].set_title("area seen per finished training episode (m²)")
+    if evals:
+        n = int(evals[-1]["episodes"])
+        x = np.array([e["steps"] for e in evals])
+        for ax, measures, title in (
+                (axes[2], (("area", "area seen"),), f"val: area seen (m², {n} episodes, 95 % CI)"),
+                (axes[3], (("surprisal", "paper's surprisal"), ("explore_surprisal", "exploration surprisal")),
+                 f"val: reference surprisal ({n} episodes, 95 % CI)")):
+            for key, label in measures:
+                mean = np.array([e[f"{key}_mean"] for e in evals])
+                half = np.nan_to_num(np.array([e[f"{key}_ci95"] for e in evals]))
+                ax.plot(x, mean, "o-", label=label)
+                ax.fill_between(x, mean - half, mean + half, alpha=0.25)
+            ax.set_title(title)
+            if len(measures) > 1:
+                ax.legend()
     for ax in axes:
         ax.set_xlabel("environment steps")
     fig.tight_layout()
@@ -397,9 +567,11 @@ def policy_kwargs(inputs: str) -> dict[str, Any]:
             "net_arch": {"pi": [128], "vf": [128]}}
 
 
-def export_policy(model, args: Args, run: Path, path: Path, curiosity) -> None:  # type: ignore[no-untyped-def]
+def export_policy(model, args: Args, run: Path, path: Path, curiosity,  # type: ignore[no-untyped-def]
+                  steps: int | None = None) -> None:
     """Write the shipped checkpoint: the policy weights (a plain state dict, ``torch.save``) and
-    their metadata, from which :class:`baselines.policy.PolicyAgent` rebuilds the network."""
+    their metadata, from which :class:`baselines.policy.PolicyAgent` rebuilds the network
+    (``steps``: the steps it was trained for, when not the run's last checkpoint's)."""
     import torch
 
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -418,11 +590,47 @@ def export_policy(model, args: Args, run: Path, path: Path, curiosity) -> None: 
         "reward": "coverage" if curiosity is None else "curiosity",
         # beyond the paper: a named variant, never reported as eX² (ex2_gym.curiosity_model.CuriosityConfig)
         "variant": "novelty" if curiosity is not None and curiosity.config.novelty_bonus > 0 else None,
-        "steps": meta.get("steps"), "seed": args.seed, "wall_s": meta.get("wall_s"),
-        "command": meta.get("command"), "ppo": {k: getattr(args, k) for k in (
+        "steps": meta.get("steps") if steps is None else steps, "seed": args.seed, "wall_s": meta.get("wall_s"),
+        "command": meta.get("command"), "carried": meta.get("carried", []),
+        "ppo": {k: getattr(args, k) for k in (
             "learning_rate", "n_steps", "n_epochs", "batch_size", "gamma", "ent_coef", "n_envs", "resolution")},
     }
     path.with_suffix(".json").write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def _resume(args: Args, run: Path, model, curiosity, venv) -> int:  # type: ignore[no-untyped-def]
+    """Load the run's checkpoint (full, or packed by :func:`pack_checkpoint`) into the model,
+    the curiosity module and the reward normaliser; return the rollouts to train at a learning
+    rate of 0 (:data:`MOMENT_ROLLOUTS` after a packed checkpoint, which is listed in ``run.json``'s
+    ``carried``)."""
+    ckpt = run / "checkpoint"
+    ppo, state = _read_checkpoint(ckpt, curiosity is not None)
+    packed = bool(ppo.get("packed"))
+    if curiosity is not None:
+        if state.get("packed"):
+            _load_packed_curiosity(curiosity, state, ckpt / "curiosity.pt")
+        else:
+            curiosity.load_state_dict(state["curiosity"])
+            curiosity.optimizer.load_state_dict(state["optimizer"])
+        venv.normaliser.load_state_dict(state["normaliser"])
+    own = model.policy.state_dict()
+    model.policy.load_state_dict({k: v.to(own[k].dtype) for k, v in ppo["policy"].items()})
+    if not packed:
+        model.policy.optimizer.load_state_dict(ppo["optimizer"])
+    model.num_timesteps, model._n_updates = ppo["num_timesteps"], ppo["n_updates"]
+    print(f"resuming {run} at step {model.num_timesteps}" + (
+        f" from a packed checkpoint (Adam's moments estimated again over {MOMENT_ROLLOUTS} rollouts at a "
+        "learning rate of 0)" if packed else ""), file=sys.stderr)
+    if not packed or args.export_only:
+        return 0
+    previous = _read_json(run / "run.json")
+    carried = previous.setdefault("carried", [])
+    if not carried or carried[-1].get("steps") != model.num_timesteps:  # once, however often it is resumed
+        carried.append({"steps": int(model.num_timesteps), "packed": PACKED,
+                        "moments": f"{MOMENT_ROLLOUTS} rollouts ({MOMENT_ROLLOUTS * args.n_steps * args.n_envs} "
+                                   "steps) at learning rate 0 after resuming"})
+        (run / "run.json").write_text(json.dumps(previous, indent=1) + "\n")
+    return MOMENT_ROLLOUTS
 
 
 def train(args: Args) -> Path:
@@ -445,7 +653,8 @@ def train(args: Args) -> Path:
                          "command without --export-only)")
     run.mkdir(parents=True, exist_ok=True)
     previous = _read_json(run / "run.json")
-    free = {"steps": 0, "export": "", "device": "", "export_only": False, "out": ""}  # what a resume may change
+    free = {"steps": 0, "export": "", "device": "", "export_only": False, "out": "", "eval_every": 0,
+            "eval_episodes": 0}  # what a resume may change
     if previous and previous.get("args", {}) | free != asdict(args) | free:
         raise SystemExit(f"ex2-train: error: {run} holds a run with other arguments "
                          f"({previous.get('args')}); use another --out")
@@ -480,16 +689,9 @@ def train(args: Args) -> Path:
                 n_epochs=args.n_epochs, batch_size=args.batch_size, gamma=args.gamma,
                 ent_coef=args.ent_coef, seed=args.seed, device=device, verbose=0, tensorboard_log=tb,
                 policy_kwargs=policy_kwargs(recipe["policy_inputs"]))
+    reestimate = 0  # rollouts at a learning rate of 0 (after a packed checkpoint: MOMENT_ROLLOUTS)
     if (ckpt / "ppo.pt").exists():
-        ppo, state = _read_checkpoint(ckpt, curiosity is not None)
-        if curiosity is not None:
-            curiosity.load_state_dict(state["curiosity"])
-            curiosity.optimizer.load_state_dict(state["optimizer"])
-            venv.normaliser.load_state_dict(state["normaliser"])
-        model.policy.load_state_dict(ppo["policy"])
-        model.policy.optimizer.load_state_dict(ppo["optimizer"])
-        model.num_timesteps, model._n_updates = ppo["num_timesteps"], ppo["n_updates"]
-        print(f"resuming {run} at step {model.num_timesteps}", file=sys.stderr)
+        reestimate = _resume(args, run, model, curiosity, venv)
     elif recipe["warm_up"] and args.warmup_steps > 0 and curiosity is not None:
         t0 = time.perf_counter()
         stats = venv.warm_up(args.warmup_steps)
@@ -500,8 +702,8 @@ def train(args: Args) -> Path:
     remaining = 0 if args.export_only else args.steps - model.num_timesteps
     if remaining > 0:
         with stop_requests("the rollout and PPO update in progress") as stop:
-            model.learn(remaining, callback=_monitor(args, run, curiosity, model.num_timesteps, args.steps, stop),
-                        reset_num_timesteps=False)
+            model.learn(remaining, callback=_monitor(args, run, curiosity, model.num_timesteps, args.steps, stop,
+                                                     str(device), reestimate), reset_num_timesteps=False)
         if stop and model.num_timesteps < args.steps:
             venv.close()
             raise TrainingStopped(ckpt, stop[0])
@@ -511,7 +713,25 @@ def train(args: Args) -> Path:
     return run
 
 
+def pack_main(argv: list[str]) -> int:
+    """``ex2-train pack RUN/checkpoint OUT``: :func:`pack_checkpoint`."""
+    parser = argparse.ArgumentParser(prog="ex2-train pack", description=pack_checkpoint.__doc__.split("\n\n")[0])
+    parser.add_argument("checkpoint", type=Path, help="a run's checkpoint/ folder")
+    parser.add_argument("out", type=Path, help="the folder to write the packed ppo.pt (and curiosity.pt) into")
+    ns = parser.parse_args(argv)
+    if not (ns.checkpoint / "ppo.pt").is_file():
+        parser.error(f"{ns.checkpoint}: holds no ppo.pt; pass a run's checkpoint/ folder (runs/NAME/checkpoint)")
+    if ns.out.resolve() == ns.checkpoint.resolve():
+        parser.error(f"{ns.out}: is the checkpoint itself; pack it into another folder")
+    written = pack_checkpoint(ns.checkpoint, ns.out)
+    print(f"packed {ns.checkpoint} into {ns.out} ({written / 1e6:.1f} MB)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["pack"]:
+        return pack_main(argv[1:])
     args = parse_args(argv)
     os.environ.setdefault("OMP_NUM_THREADS", str(os.cpu_count() or 1))
     try:

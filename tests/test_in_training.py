@@ -32,12 +32,23 @@ def _commit(root: Path, *paths: Path) -> None:
 def test_save_then_restore_on_a_fresh_tree_keeps_the_resumable_state(tmp_path):
     (tmp_path / "baselines" / "checkpoints").mkdir(parents=True)
     shutil.copy(SCRIPT, tmp_path / "baselines" / "checkpoints" / "in_training.sh")
+    import torch
+
     run = tmp_path / "runs" / "v3-curiosity-depth"
     (run / "checkpoint").mkdir(parents=True)
-    (run / "checkpoint" / "ppo.pt").write_bytes(b"weights")
+    weight = torch.randn(64, 64)
+    torch.save({"policy": {"pi.weight": weight, "pi_features.weight": weight}, "optimizer": {"state": {1: weight}},
+                "num_timesteps": 40448, "n_updates": 79}, run / "checkpoint" / "ppo.pt")
+    torch.save({"curiosity": {"phi.net.0.weight": torch.ones(8), "forward_model.net.0.weight": weight,
+                              "eta": torch.tensor(0.5, dtype=torch.float64)},
+                "optimizer": {"state": {1: weight}}, "normaliser": {"mode": "ema"}},
+               run / "checkpoint" / "curiosity.pt")
     (run / "run.json").write_text('{"steps": 40448}')
     (run / "checkpoint.tmp").mkdir()
     (run / "checkpoint.tmp" / "ppo.pt").write_bytes(b"half-written")
+    (run / "evals").mkdir()
+    (run / "evals" / "step-00000000.pt").write_bytes(b"a snapshot policy")
+    (run / "eval.csv").write_text("steps\n0\n")
     caps = tmp_path / "runs" / "captions"
     (caps / "backbone").mkdir(parents=True)
     (caps / "backbone" / "checkpoint.pt").write_bytes(b"backbone")
@@ -46,13 +57,22 @@ def test_save_then_restore_on_a_fresh_tree_keeps_the_resumable_state(tmp_path):
     (caps / "captioner-L1" / "checkpoint.pt").write_bytes(b"captioner")
     assert _run(tmp_path, "save").returncode == 0
     keep = tmp_path / "baselines" / "checkpoints" / "in-training"
-    assert (keep / "v3-curiosity-depth" / "checkpoint" / "ppo.pt").read_bytes() == b"weights"
+    # a policy run's state travels packed (ex2-train pack): float16, no moments, no φ; its snapshots stay
+    ppo = torch.load(keep / "v3-curiosity-depth" / "checkpoint" / "ppo.pt", weights_only=True)
+    assert ppo["packed"] and "optimizer" not in ppo and ppo["num_timesteps"] == 40448
+    assert torch.equal(ppo["policy"]["pi.weight"], weight.half())
+    curiosity = torch.load(keep / "v3-curiosity-depth" / "checkpoint" / "curiosity.pt", weights_only=True)
+    assert set(curiosity["curiosity"]) == {"forward_model.net.0.weight", "eta"} and "optimizer" not in curiosity
+    assert curiosity["curiosity"]["eta"].dtype == torch.float64 and curiosity["phi_keys"] == ["phi.net.0.weight"]
     assert not (keep / "v3-curiosity-depth" / "checkpoint.tmp").exists()
+    assert not (keep / "v3-curiosity-depth" / "evals").exists()
+    assert (keep / "v3-curiosity-depth" / "eval.csv").is_file()
     assert not (keep / "captions" / "regions.pt").exists()
     shutil.rmtree(tmp_path / "runs")  # the next session's fresh machine
     res = _run(tmp_path, "restore")
     assert res.returncode == 0 and "restored" in res.stdout
-    assert (run / "checkpoint" / "ppo.pt").read_bytes() == b"weights"
+    assert torch.equal(torch.load(run / "checkpoint" / "ppo.pt", weights_only=True)["policy"]["pi.weight"],
+                       weight.half())
     assert (caps / "backbone" / "checkpoint.pt").read_bytes() == b"backbone"
     # a finished backbone travels as its final weights only
     (caps / "backbone" / "backbone.pt").write_bytes(b"final")

@@ -127,3 +127,84 @@ def test_train_refuses_unknown_curiosity_options(capsys):
     with pytest.raises(SystemExit):
         parse_args(["--device", "tpu"])
     assert "--device 'tpu': expected auto, cpu, cuda or cuda:N" in capsys.readouterr().err
+
+
+def test_eval_every_scores_the_val_set_at_checkpoints_without_moving_the_training(tmp_path):
+    """``--eval-every`` writes ``eval.csv`` (the run's first point, then each checkpoint that
+    crosses a multiple) and draws it in ``curve.png``; each row is what ``ex2-bench`` gives for
+    that checkpoint's policy on the same val episodes, and the training's weights are the
+    same as without evaluations."""
+    import csv
+
+    import torch
+
+    from baselines.train import main
+    from ex2_gym.evaluation.cli import main as bench
+
+    common = ["--agent", "ex2", "--n-envs", "2", "--n-steps", "64", "--warmup-steps", "16",
+              "--checkpoint-every", "128", "--steps", "256"]
+    assert main([*common, "--out", str(tmp_path / "plain")]) == 0
+    assert main([*common, "--out", str(tmp_path / "eval"), "--eval-every", "128", "--eval-episodes", "1"]) == 0
+    rows = list(csv.DictReader((tmp_path / "eval" / "eval.csv").open()))
+    assert [int(r["steps"]) for r in rows] == [0, 128, 256] and all(r["episodes"] == "1" for r in rows)
+    assert (tmp_path / "eval" / "curve.png").exists() and not (tmp_path / "plain" / "eval.csv").exists()
+    plain = torch.load(tmp_path / "plain" / "checkpoint" / "ppo.pt", weights_only=True)["policy"]
+    evaluated = torch.load(tmp_path / "eval" / "checkpoint" / "ppo.pt", weights_only=True)["policy"]
+    assert all(torch.equal(plain[k], evaluated[k]) for k in plain)
+    snapshot = tmp_path / "eval" / "evals" / "step-00000128.pt"
+    assert json.loads(snapshot.with_suffix(".json").read_text())["steps"] == 128
+    assert bench(["--agent", "baselines.ex2", "--agent-option", f"checkpoint={snapshot}", "--split", "val",
+                  "--episodes", "1", "--out", str(tmp_path / "bench")]) == 0
+    summary = json.loads((tmp_path / "bench" / "results.json").read_text())["summary"]
+    for key in ("area", "objects", "surprisal", "explore_surprisal"):
+        assert float(rows[1][f"{key}_mean"]) == pytest.approx(summary[key]["mean"]), key
+    # a run resumes with evaluations added (or their period changed): the next crossing is scored
+    assert main([*common[:-1], "384", "--out", str(tmp_path / "plain"), "--eval-every", "256",
+                 "--eval-episodes", "1"]) == 0
+    assert [int(r["steps"]) for r in csv.DictReader((tmp_path / "plain" / "eval.csv").open())] == [256, 384]
+    with pytest.raises(SystemExit):
+        main([*common, "--eval-every", "-1"])
+
+
+def test_a_packed_checkpoint_travels_small_and_resumes_with_its_moments_estimated_again(tmp_path, capsys):
+    """``ex2-train pack`` writes the checkpoint in float16 without Adam's moments or φ (rebuilt
+    from its seed); the same command resumes from it, holds the weights still for
+    ``MOMENT_ROLLOUTS`` rollouts while Adam's moments fill again, then trains on, and the
+    carry is listed in ``run.json`` and the export's manifest."""
+    import shutil
+
+    import torch
+
+    from baselines.train import MOMENT_ROLLOUTS, main
+
+    run = tmp_path / "run"
+    common = ["--agent", "ex2", "--n-envs", "2", "--n-steps", "64", "--warmup-steps", "16",
+              "--checkpoint-every", "128", "--out", str(run)]
+    assert main([*common, "--steps", "256"]) == 0
+    full = sum(f.stat().st_size for f in (run / "checkpoint").iterdir())
+    assert main(["pack", str(run / "checkpoint"), str(tmp_path / "packed")]) == 0
+    assert sum(f.stat().st_size for f in (tmp_path / "packed").iterdir()) < full / 5
+    before = torch.load(run / "checkpoint" / "ppo.pt", weights_only=True)["policy"]
+    shutil.rmtree(run / "checkpoint")
+    shutil.copytree(tmp_path / "packed", run / "checkpoint")
+    held = 256 + MOMENT_ROLLOUTS * 128  # the weights stay as packed through the last held rollout's update
+    assert main([*common, "--steps", str(held)]) == 0
+    assert "from a packed checkpoint" in capsys.readouterr().err
+    after = torch.load(run / "checkpoint" / "ppo.pt", weights_only=True)
+    assert set(after) >= {"optimizer"} and all(
+        torch.equal(after["policy"][k], before[k].half().float()) for k in before)
+    assert after["optimizer"]["state"], "Adam's moments are estimated again"
+    assert main([*common, "--steps", str(held + 256), "--export", str(tmp_path / "p.pt")]) == 0
+    trained = torch.load(run / "checkpoint" / "ppo.pt", weights_only=True)["policy"]
+    assert not all(torch.equal(trained[k], after["policy"][k]) for k in before), "it trains again after"
+    carried = json.loads((run / "run.json").read_text())["carried"]
+    assert [c["steps"] for c in carried] == [256]
+    assert json.loads((tmp_path / "p.json").read_text())["carried"] == carried
+    # φ rebuilt from another seed is not the packed run's: refused, naming the file
+    shutil.rmtree(run / "checkpoint")
+    shutil.copytree(tmp_path / "packed", run / "checkpoint")
+    state = torch.load(run / "checkpoint" / "curiosity.pt", weights_only=True)
+    state["phi_sha256"] = "0" * 64
+    torch.save(state, run / "checkpoint" / "curiosity.pt")
+    with pytest.raises(SystemExit, match="random features"):
+        main([*common, "--steps", str(held + 512)])

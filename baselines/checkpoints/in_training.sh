@@ -13,7 +13,8 @@
 # under another schedule, or whose git-ignored export has no row yet, keeps travelling, since a
 # fresh machine has neither the export nor the run), and so is a file over MAX_BYTES. A captioner's checkpoint over PACK_BYTES (in the middle of a phase it holds Adam's
 # moments, 540 MB for 6 layers) travels packed instead, and its training resumes from that
-# (baselines/captioners/training.py: pack_checkpoint). A finished policy training
+# (baselines/captioners/training.py: pack_checkpoint); so does a policy run's checkpoint/, always
+# (ex2-train pack: baselines/train.py), without its evals/ snapshots. A finished policy training
 # leaves RUNS when its export is shipped. A run folder already in runs/ is never overwritten
 # by `restore`.
 #   baselines/checkpoints/in_training.sh save [RUN...]|restore|list    (save: all of RUNS, or the named)
@@ -25,10 +26,11 @@ MAX_BYTES=${MAX_BYTES:-200000000}  # a submission carries at most 256 MiB of dif
 # a file replaced in a later submission counts twice (old and new: x2.5), so a captioner's state
 # over PACK_BYTES travels packed (ex2-captions pack: float16 weights, no Adam moments; 90 MB for 6 layers)
 PACK_BYTES=${PACK_BYTES:-100000000}
-# the trainings in progress (IN_TRAINING_RUNS="a b" overrides); finished and shipped: v3-coverage-rgbd
+# the trainings in progress (IN_TRAINING_RUNS="a b" overrides): the captioners' folder and eX² at
+# the paper's 10,000 updates (issue 45; its checkpoint travels packed by ex2-train pack); finished and shipped: v3-coverage-rgbd
 # (coverage.pt), v3-ex2-novelty-rgbd (ex2-novelty.pt), v3-ex2-rgbd, v3-curiosity-rgbd, v3-curiosity-rgb,
 # v3-curiosity-depth (ex2.pt, curiosity-<modality>.pt)
-read -ra RUNS <<< "${IN_TRAINING_RUNS:-captions}"
+read -ra RUNS <<< "${IN_TRAINING_RUNS:-captions v3-ex2-10k}"
 exported() {  # exported RUN_DIR N: the run's result is kept (header): an export beside it
   # (captioner-L<N>.pt, or an ablation's captioner-L<N>-<what>.pt) whose manifest names the run's
   # own schedule, committed, or git-ignored with its board row published
@@ -67,6 +69,13 @@ copy() {  # copy FROM TO: the folder's files, less what is recomputed or half-wr
   (cd "$1" && find . -type f ! -name regions.pt ! -path '*.tmp*' ! -path '*/checkpoint.old/*' ! -path './tb/*' -print0) |
     while IFS= read -r -d '' f; do
       case "$f" in
+        ./evals/*) continue ;;  # a policy run's evaluated snapshots (7 MB each) stay here; its eval.csv travels
+        ./checkpoint/curiosity.pt) continue ;;  # packed with ppo.pt, below
+        ./checkpoint/ppo.pt)  # a policy run's state: float16, no Adam moments, no φ (ex2-train pack; 6.4 MB for eX²)
+          if ! ex2-train pack "$1/checkpoint" "$2/checkpoint" >&2; then
+            echo "in_training.sh: left out $1/checkpoint: it could not be packed (above)" >&2
+          fi
+          continue ;;
         ./backbone/checkpoint.pt) [ -f "$1/backbone/backbone.pt" ] && continue ;;
         ./captioner-L*/*) layers=${f#./captioner-L}; exported "$1/captioner-L${layers%%/*}" "${layers%%/*}" && continue ;;
       esac
