@@ -38,6 +38,7 @@ nav:
   - Scenes and datasets: scenes.md
   - The benchmark: benchmark.md
   - Speech and Table II: speech.md
+  - Explaining the house (Table III): house.md
   - Captioners: captioners.md
   - Training the baselines: training.md
   - Submissions: submissions.md

@@ -9,12 +9,25 @@
 #   WORKERS=2 SET=test-216 benchmark/make_board.sh
 #   ROWS="random spin" benchmark/make_board.sh    # only these rows (names as below)
 #   BATCH=8 ROWS=coverage benchmark/make_board.sh  # a policy's episodes in lockstep, run and replay (same records)
+#   REPLAY="ex2+oracle" benchmark/make_board.sh    # replay these rows' committed submissions again and publish
+#                                                  # (new columns for an old row, without running its agent)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SET=${SET:-test-216}
 WORKERS=${WORKERS:-2}
 ROWS=${ROWS:-}
 BATCH=${BATCH:-}
+replay() {  # replay NAME: its committed submission scored again by this checkout, then published
+  local sub="benchmark/submissions/$1-$SET.ex2sub"
+  cp "$sub" "bench-runs/$1-$SET.ex2sub"
+  ex2-bench score "bench-runs/$1-$SET.ex2sub" --workers "$WORKERS" ${BATCH:+--batch "$BATCH"} --out "bench-runs/rescore-$1-$SET"
+  python benchmark/publish.py "bench-runs/$1-$SET.ex2sub" "bench-runs/rescore-$1-$SET"
+}
+if [ -n "${REPLAY:-}" ]; then
+  mkdir -p bench-runs
+  for name in $REPLAY; do replay "$name"; done
+  exit 0
+fi
 row() {  # row NAME ex2-bench-arguments...
   local name=$1; shift
   if [ -n "$ROWS" ] && [[ " $ROWS " != *" $name "* ]]; then return 0; fi
@@ -44,4 +57,18 @@ for weights in baselines/checkpoints/captioner-L*.pt; do
   if [[ "$tag" =~ ^[0-9]+$ ]]; then option="layers=$tag"; else option="checkpoint=$weights"; fi
   row "ex2+transformer-L$tag" --agent baselines.ex2 --captioner baselines.captioners.transformer \
     --captioner-option "$option"
+done
+# Table III, the explore-and-explain track (issue 42): agents that explore, each with the shipped
+# 2-layer Transformer; the frontier planner with the oracle (the captioner's upper bound) and
+# with the noun-list and constant captioners; and the control that never leaves its start.
+# (eX² itself with the Transformer is the row ex2+transformer-L2 above.)
+TRANSFORMER=(--captioner baselines.captioners.transformer --captioner-option layers=2)
+row "frontier+transformer-L2" --agent baselines.frontier "${TRANSFORMER[@]}"
+row "edge_jitter+transformer-L2" --agent baselines.controls:edge_jitter "${TRANSFORMER[@]}"
+row "random+transformer-L2" --agent baselines.random "${TRANSFORMER[@]}"
+row "coverage+transformer-L2" --agent baselines.coverage "${TRANSFORMER[@]}"
+row "ex2-novelty+transformer-L2" --agent baselines.ex2 --agent-option checkpoint=baselines/checkpoints/ex2-novelty.pt \
+  "${TRANSFORMER[@]}"
+for cap in oracle noun_list constant; do
+  row "frontier+$cap" --agent baselines.frontier --captioner "baselines.captioners.$cap"
 done

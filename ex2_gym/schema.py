@@ -20,8 +20,22 @@ from typing import Annotated, Any, Final, TypeVar
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
 
-__all__ = ["Count", "Document", "Finite", "Fraction", "NonEmptyStr", "NonNegative", "Positive", "Text", "json_type",
-           "load_weights", "one_of", "parse_json", "validate"]
+__all__ = [
+    "Count",
+    "Document",
+    "Finite",
+    "Fraction",
+    "NonEmptyStr",
+    "NonNegative",
+    "Positive",
+    "Text",
+    "as_tuple",
+    "json_type",
+    "load_weights",
+    "one_of",
+    "parse_json",
+    "validate",
+]
 
 #: The deepest JSON nesting a reader accepts (every format nests at most 5 levels).
 MAX_DEPTH: Final[int] = 64
@@ -64,6 +78,12 @@ class Document(BaseModel):
     writer may add fields; what is scored is only what a model names)."""
 
     model_config = ConfigDict(strict=True, extra="allow", allow_inf_nan=False, frozen=True)
+
+
+def as_tuple(value: Any) -> Any:
+    """A JSON pair or triple ``[a, b, ...]`` read as the tuple a field declares (a strict
+    :class:`Document` takes no list for a tuple); use as ``BeforeValidator(as_tuple)``."""
+    return tuple(value) if isinstance(value, list) else value
 
 
 M = TypeVar("M", bound=BaseModel)

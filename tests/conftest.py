@@ -23,6 +23,7 @@ def oracle_mini_run(tmp_path_factory):
     run (never written to): its folder and what the command printed. Under pytest-xdist the
     first worker to need it runs it, in the session's shared folder, and the others read it."""
     import json
+    import os
     import subprocess
 
     from cli_run import run_cli
@@ -30,7 +31,8 @@ def oracle_mini_run(tmp_path_factory):
 
     from ex2_gym.evaluation.cli import main
 
-    shared = tmp_path_factory.getbasetemp().parent  # one folder for all workers (or this process)
+    base = tmp_path_factory.getbasetemp()  # under pytest-xdist, each worker's folder in the session's
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base  # one folder for the session
     out, printed = shared / "oracle-mini" / "mini", shared / "oracle-mini.json"
     with FileLock(str(shared / "oracle-mini.lock")):
         if not printed.is_file():

@@ -177,13 +177,24 @@ def test_malformed_records_name_episode_field_and_problem(cap, match):
 
 def test_records_version_and_roundtrip():
     bad = _records()
-    bad["version"] = 2
-    with pytest.raises(RecordError, match="'version' is 2"):
+    bad["version"] = 3
+    with pytest.raises(RecordError, match="'version' is 3"):
         parse_speech_records(bad, "r.json")
     eps = parse_speech_records(_records(category_fractions=[0.0] * 11 + [0.3] + [0.0] * 30))
     assert eps[0].captions[0].category_fractions["bed"] == 0.3
     again = parse_speech_records(json.loads(json.dumps(dump_speech_records(eps))))
     assert again == eps
+    # version 2 carries Table III's house, rooms and instances, and round-trips them too
+    from ex2_gym.metrics.captions import Caption, EpisodeSpeech
+
+    house = {"rooms": [[0, "kitchen"]], "instances": [[4, "sink"]]}
+    told = [EpisodeSpeech("e", (Caption(20, "a sink", {"sink": 0.3}, ((4, "sink", 0.3),), 0),), house)]
+    doc = json.loads(json.dumps(dump_speech_records(told)))
+    assert doc["version"] == 2 and doc["episodes"][0]["house"] == house
+    assert parse_speech_records(doc) == told
+    doc["episodes"][0]["captions"][0]["instances"] = [[4, "sink", 1.5]]
+    with pytest.raises(RecordError, match="instances"):
+        parse_speech_records(doc, "r.json")
 
 
 def test_cli_prints_the_table_row_and_writes_scores(tmp_path, capsys):
@@ -200,7 +211,7 @@ def test_cli_prints_the_table_row_and_writes_scores(tmp_path, capsys):
     assert "| speaker | Cov>1% | Cov>3% | Cov>5% | Cov>10% | Div | Loq |" in text
     assert "| object | 100.0 | 100.0 | 100.0 | 100.0 |" in text
     doc = json.loads(out.read_text())
-    assert doc["format"] == "ex2-caption-scores" and doc["version"] == 1
+    assert doc["format"] == "ex2-caption-scores" and doc["version"] == 2
     assert doc["summary"]["loquacity"]["mean"] == 2.0
     assert 0.0 < doc["episodes"][0]["diversity"] < 1.0  # {bed, chair} vs {sofa}: related, not equal
     assert doc["episodes"][0]["nouns"] == [["bed", "chair"], ["sofa"]]

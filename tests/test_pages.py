@@ -110,7 +110,44 @@ def test_a_run_report_shows_results_json_sorts_and_draws(browser, mini_run):
     assert figures and all(f.find_element("css selector", "img").get_attribute("naturalWidth") != "0"
                            for f in figures)
     assert browser.find_elements("css selector", ".thumbs .hit"), "the oracle names what is in view"
+    # Table III, and the house's objects on the map: told about, seen only, never seen
+    columns = results["speech"]["columns"]
+    assert len(browser.find_elements("css selector", "#table-three tbody tr")) == len(columns)
+    assert _column(browser, "table-three", "house_f1") == pytest.approx(
+        [None if m["house_f1"]["mean"] is None else 100 * m["house_f1"]["mean"] for m in columns.values()])
+    records = {json.loads(p.read_text())["episode"]: json.loads(p.read_text())
+               for p in (mini_run / "records").rglob("*.json")}
+    dots = browser.find_elements("css selector", "#map circle.instance")
+    assert len(dots) == len(records[picked]["house"]["instances"])
+    kinds = {d.get_attribute("class").split()[1] for d in dots}
+    assert kinds <= {"told", "seen", "unseen"} and "told" in kinds
+    assert len([d for d in dots if "unseen" not in d.get_attribute("class")]) == records[picked]["objects_seen"]
     assert not [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]  # nor after the clicks
+
+
+def test_the_board_page_shows_the_explore_and_explain_track_with_its_filter(browser, tmp_path, mini_run):
+    """A captioned run scored from version-4 records is a row of the explain track, with its
+    Table III cells under the object speaker; the track filter shows it alone."""
+    from selenium.webdriver.support.ui import Select
+
+    from ex2_gym.evaluation.html import write_board_page
+
+    results_dir = tmp_path / "results"
+    results_dir.mkdir()
+    shutil.copy(Path(__file__).resolve().parents[1] / "benchmark" / "results" / "random-test-216.json", results_dir)
+    run = json.loads((mini_run / "results.json").read_text())
+    (results_dir / "bump+oracle-mini.json").write_text(json.dumps(run))
+    page = write_board_page(results_dir, tmp_path / "board" / "index.html", tmp_path / "submissions")
+    _open(browser, page)
+    _check_offline_and_quiet(browser)
+    rows = browser.find_elements("css selector", "#explain tbody tr")
+    assert [r.get_attribute("data-name") for r in rows] == ["bump+oracle"]
+    m = run["speech"]["columns"]["object>1"]
+    for key in ("told_recall", "house_f1", "repetition"):
+        assert _column(browser, "explain", key) == [pytest.approx(100 * m[key]["mean"])]
+    Select(browser.find_element("id", "filter-track")).select_by_visible_text("explain")
+    assert [r.is_displayed() for r in rows] == [True]
+    assert not [r for r in browser.find_elements("css selector", "#board tbody tr") if r.is_displayed()]
 
 
 def test_the_leaderboard_page_lists_every_row_filters_and_sorts(browser, tmp_path):

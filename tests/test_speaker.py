@@ -130,7 +130,8 @@ def test_oracle_run_gives_table_two_and_speech_records_that_rescore(oracle_mini_
     assert results["name"] == "bump+oracle" and results["speech"]["oracle"] is True
     records = [read_record(p) for p in sorted((out / "records").glob("*.json"))]
     rec = records[0]
-    assert rec["version"] == 3 and [d["step"] for d in rec["decisions"]] == list(range(20, 1001, 20))
+    assert rec["version"] == 4 and [d["step"] for d in rec["decisions"]] == list(range(20, 1001, 20))
+    assert rec["house"]["instances"] and all(d["instances"] is not None for d in rec["decisions"])
     assert rec["captioner"]["resolution"] == [128, 128] and all(d["text"] for d in rec["decisions"])
     # re-applying a policy to the record gives exactly the speech the bench wrote
     policy = make_policy("object", 1)
@@ -161,6 +162,10 @@ def test_oracle_run_gives_table_two_and_speech_records_that_rescore(oracle_mini_
     assert cli.returncode == 0, cli.stderr
     cov = per_episode["cov>1%"]["mean"]
     assert f"| {cov * 100:.1f}" in cli.stdout
+    # and Table III's cells: ex2-bench prints them, the speech records give them again
+    assert "Table III, the house told about" in res.stdout
+    f1 = per_episode["house_f1"]["mean"]
+    assert f"| {f1 * 100:.1f} ± {per_episode['house_f1']['ci95'] * 100:.1f} |" in cli.stdout.split("Table III")[1]
 
 
 def test_constant_captioner_has_no_diversity_and_noun_list_low_precision(tmp_path):

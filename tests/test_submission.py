@@ -273,22 +273,29 @@ def test_every_board_row_has_its_submission_and_replays_to_its_scores(tmp_path):
     assert len(replayed["per_episode"]) == 2 and row_disagreement(row, doc, replayed) is None
 
 
-def test_publishing_is_a_checkout_script_that_takes_only_the_replay_of_that_file(tmp_path, capsys):
-    """``benchmark/publish.py SUB REPLAY`` publishes into its checkout; the installed commands
-    have no ``--leaderboard`` (it said where publishing went). ``--withdraw ROW --why`` takes a
-    row off the board, which then says so and why."""
-    import hashlib
+def _publish_and_checkout(root, tmp_path):  # type: ignore[no-untyped-def]
+    """``benchmark/publish.py`` as a module, and an empty board checkout to publish into."""
     import importlib.util
-    import shutil
-    from pathlib import Path
 
-    root = Path(__file__).resolve().parents[1]
     spec = importlib.util.spec_from_file_location("publish", root / "benchmark" / "publish.py")
     publish = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(publish)
     checkout = tmp_path / "checkout"
     (checkout / "benchmark" / "results").mkdir(parents=True)
     (checkout / "leaderboard.md").write_text("old board\n")
+    return publish, checkout
+
+
+def test_publishing_is_a_checkout_script_that_takes_only_the_replay_of_that_file(tmp_path, capsys):
+    """``benchmark/publish.py SUB REPLAY`` publishes into its checkout; the installed commands
+    have no ``--leaderboard`` (it said where publishing went). ``--withdraw ROW --why`` takes a
+    row off the board, which then says so and why."""
+    import hashlib
+    import shutil
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    publish, checkout = _publish_and_checkout(root, tmp_path)
     sub = tmp_path / "random-test-216.ex2sub"
     shutil.copy(root / "benchmark" / "submissions" / "random-test-216.ex2sub", sub)
     replay = tmp_path / "replay"
@@ -342,16 +349,10 @@ def test_withdraw_takes_a_board_row_by_name_and_nothing_outside_the_board(tmp_pa
     """``--withdraw`` names a row, never a path: names that lead out of ``benchmark/results/``
     (to the withdrawn record, a checkpoint's manifest, an absolute path) are refused, and
     every file is left as it was (issue 44)."""
-    import importlib.util
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    spec = importlib.util.spec_from_file_location("publish", root / "benchmark" / "publish.py")
-    publish = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(publish)
-    checkout = tmp_path / "checkout"
-    (checkout / "benchmark" / "results").mkdir(parents=True)
-    (checkout / "leaderboard.md").write_text("old board\n")
+    publish, checkout = _publish_and_checkout(root, tmp_path)
     row = (root / "benchmark" / "results" / "random-test-216.json").read_text()
     (checkout / "benchmark" / "results" / "random-test-216.json").write_text(row)
     outside = {checkout / "benchmark" / "withdrawn.json": "[]\n",

@@ -107,6 +107,37 @@ def _house_maps(records: list[dict[str, Any]], load: Callable[[str], Any]) -> di
     return maps
 
 
+def _house_instances(records: list[dict[str, Any]], load: Callable[[str], Any]) -> dict[str, dict[str, Any]]:
+    """Per house, where each reachable speaker-category instance of the version-4 records lies
+    (``{id: [x cm, y cm, category]}``, the centre of its faces)."""
+    out: dict[str, dict[str, Any]] = {}
+    for scene in dict.fromkeys(r["scene"] for r in records if r.get("house")):
+        wanted = {int(i): c for r in records if r["scene"] == scene for i, c in r["house"]["instances"]}
+        sc = load(scene)
+        for iid, cat in wanted.items():
+            faces = sc.faces[sc.face_instance == iid]
+            if len(faces):
+                x, y = sc.vertices[faces.ravel(), :2].mean(axis=0)
+                out.setdefault(scene, {})[str(iid)] = [round(100 * float(x)), round(100 * float(y)), cat]
+    return out
+
+
+def _told(records: list[dict[str, Any]]) -> dict[str, list[int]]:
+    """Per captioned version-4 episode, the instances its speech told about under the
+    explore-and-explain speaker (:mod:`ex2_gym.metrics.house`)."""
+    from ex2_gym.evaluation.report import EXPLAIN_SPEAKER
+    from ex2_gym.metrics.house import told_about
+    from ex2_gym.metrics.speech import policy_key, speech_of
+    from ex2_gym.speaker import paper_scale, table_policies
+
+    spoken = [r for r in records if r.get("house") and r.get("captioner")]
+    if not spoken:
+        return {}
+    policy = next(p for p in table_policies() if policy_key(p) == EXPLAIN_SPEAKER)
+    scale = paper_scale()
+    return {r["episode"]: sorted(told_about(speech_of(r, policy, scale))) for r in spoken}
+
+
 def _trajectory(record: dict[str, Any]) -> list[list[float]]:
     """The start and the poses of an episode, thinned to at most :data:`TRAJECTORY_POINTS`, in cm."""
     pts = [record["start"][:2]] + [p[:2] for p in record["poses"]]
@@ -218,6 +249,18 @@ def _speech_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
+def _house_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
+    """Table III's rows of a captioned run scored from version-4 records (in %), or none."""
+    from ex2_gym.evaluation.report import has_table_three
+    from ex2_gym.metrics.house import TABLE_THREE
+
+    if not has_table_three(results):
+        return []
+    return [{"speaker": key, "cells": [{"key": k, "mean": _scaled(m[k]["mean"]), "ci95": _scaled(m[k]["ci95"])}
+                                       for k in TABLE_THREE]}
+            for key, m in results["speech"]["columns"].items()]
+
+
 def write_run_report(out: Path, results: dict[str, Any], records: list[dict[str, Any]],
                      load: Callable[[str], Any] | None = None) -> Path:
     """Write ``out/report.html``: the run of ``results.json`` and its ``records``, browsable
@@ -227,12 +270,17 @@ def write_run_report(out: Path, results: dict[str, Any], records: list[dict[str,
 
     load = load or load_scene
     episodes = _episode_rows(results, records)
-    data = {"maps": _house_maps(records, load),
-            "trajectories": {r["episode"]: {"scene": r["scene"], "points": _trajectory(r)} for r in records}}
+    told = _told(records)
+    data = {"maps": _house_maps(records, load), "instances": _house_instances(records, load),
+            "trajectories": {r["episode"]: {"scene": r["scene"], "points": _trajectory(r),
+                                            "house": [int(i) for i, _ in (r.get("house") or {}).get("instances", [])],
+                                            "seen": r.get("seen_instances"), "told": told.get(r["episode"])}
+                             for r in records}}
     html = _environment().get_template("report.html.j2").render(
         results=results, verified=verification(results),
         sha=(results.get("verification") or {}).get("submission_sha256"), summary=_summary_cells(results),
-        motion=motion_line(records), speech=_speech_rows(results), provenance=provenance_lines([results]),
+        motion=motion_line(records), speech=_speech_rows(results), house=_house_rows(results),
+        provenance=provenance_lines([results]),
         captioner=(results.get("speech") or {}).get("captioner"), columns=EPISODE_COLUMNS, episodes=episodes,
         decisions=_decisions(records, load), data=_script_json(data), csp=CSP_PLACEHOLDER)
     html = with_csp(html)
@@ -268,6 +316,24 @@ def board_rows(results: list[dict[str, Any]], reports: Path, submissions: Path) 
     return rows
 
 
+def explain_rows(rows: list[dict[str, Any]], results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The explore-and-explain track (:func:`ex2_gym.evaluation.report.explain_ranked`): each
+    run's Table III cells under its speaker column (in %) and Table II's Cov>1 %, with the links
+    of its board row (``rows``: :func:`board_rows` of ``results``)."""
+    from ex2_gym.evaluation.report import EXPLAIN_SPEAKER, explain_ranked
+    from ex2_gym.metrics.house import TABLE_THREE
+
+    by_stem = {r["stem"]: r for r in rows}
+    out = []
+    for r in explain_ranked(results):
+        m = r["speech"]["columns"][EXPLAIN_SPEAKER]
+        row = dict(by_stem[f"{r['name']}-{r['episode_set']['name']}"])
+        row["cells"] = [{"key": k, "mean": _scaled(m[k]["mean"]), "ci95": _scaled(m[k]["ci95"])}
+                        for k in (*TABLE_THREE, "cov>1%")]
+        out.append(row)
+    return out
+
+
 def write_board_page(results_dir: Path, page: Path, submissions: Path) -> Path:
     """Write the leaderboard page ``page`` (``docs/board/index.html``) from every results file
     in ``results_dir``; its rows link to ``reports/<name>-<set>.html`` beside the page and to
@@ -275,14 +341,16 @@ def write_board_page(results_dir: Path, page: Path, submissions: Path) -> Path:
     (:func:`ex2_gym.evaluation.report.withdraw`) are listed below the table, with the reason."""
     import os
 
-    from ex2_gym.evaluation.report import withdrawn
+    from ex2_gym.evaluation.report import EXPLAIN_SPEAKER, withdrawn
 
     results = [json.loads(f.read_text()) for f in sorted(results_dir.glob("*.json"))]
     page.parent.mkdir(parents=True, exist_ok=True)
     rows = board_rows(results, page.parent / "reports", submissions)
     to_subs = Path(os.path.relpath(submissions, page.parent)).as_posix()
+    explain = explain_rows(rows, results)
     html = _environment().get_template("board.html.j2").render(
-        rows=rows, sets=sorted({r["set"] for r in rows}), tracks=sorted({r["track"] for r in rows}),
+        rows=rows, explain=explain, speaker=EXPLAIN_SPEAKER, sets=sorted({r["set"] for r in rows}),
+        tracks=sorted({r["track"] for r in rows} | ({"explain"} if explain else set())),
         submissions=to_subs, withdrawn=withdrawn(results_dir), csp=CSP_PLACEHOLDER)
     html = with_csp(html)
     tmp = page.with_name(page.name + ".tmp")
@@ -291,4 +359,4 @@ def write_board_page(results_dir: Path, page: Path, submissions: Path) -> Path:
     return page
 
 
-__all__ = ["board_rows", "write_board_page", "write_run_report"]
+__all__ = ["board_rows", "explain_rows", "write_board_page", "write_run_report"]

@@ -21,6 +21,13 @@ read, as navigation-only records (no ``decisions``).
 Version 3 adds ``new_area``: the floor area first seen at each step, m² (``info["new_area"]``,
 4 decimals), which exploration surprisal weighs each step by. Version 1 and 2 records still
 read; they have no exploration-surprisal score.
+Version 4 adds what Table III (the house told about) needs: ``house``, what the episode can
+reach from its start (``rooms``: ``[id, type]`` of the rooms with a navigable cell reachable
+from it; ``instances``: ``[id, mpcat40 name]`` of the speaker-category instances in them), each
+decision's ``room`` (the id of the room the agent stands in, or ``null``) and, for a captioned
+run, each decision's ``instances``: ``[id, mpcat40 name, fraction]`` of the speaker-category
+instances in the caption's view covering at least 0.1 % of it; and ``seen_instances``, the ids ``objects_seen``
+counts. Older records still read; they have no Table III.
 Records are written atomically, so a record on disk is complete or absent.
 """
 
@@ -33,8 +40,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, Final, Literal
 
-from pydantic import AfterValidator, Field, model_validator
+from pydantic import AfterValidator, BeforeValidator, Field, model_validator
 
+from ex2_gym.metrics.house import House
 from ex2_gym.schema import (
     Count,
     Document,
@@ -44,12 +52,13 @@ from ex2_gym.schema import (
     NonNegative,
     Positive,
     Text,
+    as_tuple,
     parse_json,
     validate,
 )
 
 RECORD_FORMAT: Final[str] = "ex2-episode-record"
-RECORD_VERSION: Final[int] = 3
+RECORD_VERSION: Final[int] = 4
 #: What one step can add to ``new_area`` at most (m²): far beyond any view.
 MAX_NEW_AREA: Final[float] = 1e6
 _FIX: Final[str] = "; delete the file to run that episode again"
@@ -79,13 +88,18 @@ class Decision(Document):
     depth: Fraction  # D: the mean depth over the 10 m clip
     text: Text | None = None
     category_fractions: dict[str, Fraction] | None = None
+    room: Count | None = None  # version 4: the room the agent stands in
+    #: version 4, captioned: ``[id, mpcat40 name, fraction]`` of the speaker-category instances in view
+    instances: list[Annotated[tuple[Positive, NonEmptyStr, Fraction], BeforeValidator(as_tuple)]] | None = None
+
+
 
 
 class EpisodeRecord(Document):
     """An episode record, versions 1 to 3 (the module docstring gives the fields)."""
 
     format: Literal["ex2-episode-record"]
-    version: Literal[1, 2, 3]
+    version: Literal[1, 2, 3, 4]
     episode: NonEmptyStr
     scene: NonEmptyStr
     start: Pose
@@ -105,6 +119,8 @@ class EpisodeRecord(Document):
     decisions: list[Decision] | None = None
     captioner: dict[str, Any] | None = None
     new_area: list[Annotated[float, Field(ge=0, lt=MAX_NEW_AREA, allow_inf_nan=False)]] | None = None
+    house: House | None = None
+    seen_instances: list[Positive] | None = None  # version 4: the instances objects_seen counts
 
     @model_validator(mode="after")
     def _consistent(self) -> EpisodeRecord:
@@ -125,7 +141,30 @@ class EpisodeRecord(Document):
             self._check_decisions()
         if self.version >= 3:
             self._check_new_area()
+        if self.version >= 4:
+            self._check_house()
         return self
+
+    def _check_house(self) -> None:
+        house = self.house
+        if house is None or self.seen_instances is None:
+            raise ValueError("a version-4 record needs 'house' (its reachable 'rooms' and 'instances') and "
+                             "'seen_instances'")
+        if len(set(self.seen_instances)) != self.objects_seen:
+            raise ValueError(f"'seen_instances' names {len(set(self.seen_instances))} instances; 'objects_seen' is "
+                             f"{self.objects_seen}")
+        if len({i for i, _ in house.instances}) != len(house.instances):
+            raise ValueError("'house.instances' names an instance twice")
+        if len(house.instances) > self.objects_total:
+            raise ValueError(f"'house.instances' holds {len(house.instances)} instances; the house holds "
+                             f"{self.objects_total} of the speaker's categories ('objects_total')")
+        captioned = self.captioner is not None
+        for k, d in enumerate(self.decisions or []):
+            if captioned and d.instances is None:
+                raise ValueError(f"decisions[{k}] needs 'instances' (a version-4 record of a run with a captioner)")
+            if d.instances is not None and sum(f for _, _, f in d.instances) > 1.0 + 1e-3:
+                raise ValueError(f"decisions[{k}].instances cover {sum(f for *_, f in d.instances):.3f} of the view; "
+                                 "shares of one view add up to at most 1")
 
     def _check_decisions(self) -> None:
         if self.decisions is None or self.speaker_period is None:
@@ -207,8 +246,8 @@ def read_record(path: Path) -> dict[str, Any]:
         raise EpisodeRecordError(f"{path}: cannot read the episode record ({exc.strerror}); rerun the same command "
                                  "to record that episode again") from None
     doc = parse_json(text, f"{path}: corrupt episode record", EpisodeRecordError, _FIX)
-    if isinstance(doc, dict) and doc.get("format") == RECORD_FORMAT and doc.get("version") not in (1, 2, 3):
-        raise EpisodeRecordError(f"{path}: field 'version' is {doc.get('version')!r}, this ex2_gym reads 1, 2 and 3; "
+    if isinstance(doc, dict) and doc.get("format") == RECORD_FORMAT and doc.get("version") not in (1, 2, 3, 4):
+        raise EpisodeRecordError(f"{path}: field 'version' is {doc.get('version')!r}, this ex2_gym reads 1 to 4; "
                                  "rerun into a new --out folder")
     validate(EpisodeRecord, doc, str(path), EpisodeRecordError, _FIX, what="an episode record")
     return doc

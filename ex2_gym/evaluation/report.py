@@ -148,10 +148,13 @@ def motion_line(records: list[dict[str, Any]]) -> str:
 
 def run_markdown(results: dict[str, Any], records: list[dict[str, Any]]) -> str:
     """What ``ex2-bench`` and ``ex2-bench score`` print and write to ``table.md``: the run's
-    Table I row, how it moved, and its Table II rows when it was captioned."""
+    Table I row, how it moved, and its Table II and Table III rows when it was captioned."""
     md = table([results]) + "\n\n" + motion_line(records)
     if results.get("speech"):
         md += "\n\n" + speech_table([results])
+        if has_table_three(results):
+            md += ("\n\nTable III, the house told about (%; over the episode, against the instances and rooms "
+                   "reachable from the start):\n\n" + house_table([results]))
     return md
 
 
@@ -200,6 +203,65 @@ def speech_rows(results: dict[str, Any]) -> list[str]:
 def speech_table(results: list[dict[str, Any]]) -> str:
     """Table II: rows = captioner × speaker column."""
     return "\n".join([SPEECH_HEAD] + [row for r in results if r.get("speech") for row in speech_rows(r)])
+
+
+HOUSE_HEAD: Final[str] = ("| agent + captioner | speaker | told recall | told precision | house F1 ↑ | rooms told | "
+                          "consistency | repetition ↓ | episodes |\n|---|---|---|---|---|---|---|---|---|")
+
+
+def has_table_three(results: dict[str, Any]) -> bool:
+    """Whether a captioned run's results hold Table III (scored from version-4 records)."""
+    columns = (results.get("speech") or {}).get("columns") or {}
+    return bool(columns) and all("house_f1" in m for m in columns.values())
+
+
+#: The speaker column the explore-and-explain track ranks by (Table III's house F1 under it).
+EXPLAIN_SPEAKER: Final[str] = "object>1"
+
+
+def explain_ranked(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The explore-and-explain track: the captioned runs whose results hold Table III under
+    :data:`EXPLAIN_SPEAKER`, by episode set, then by house F1 (highest first)."""
+    track = [r for r in results if has_table_three(r) and EXPLAIN_SPEAKER in r["speech"]["columns"]]
+    return sorted(track, key=lambda r: (r["episode_set"]["name"],
+                                        -(r["speech"]["columns"][EXPLAIN_SPEAKER]["house_f1"]["mean"] or 0.0)))
+
+
+EXPLAIN_HEAD: Final[str] = ("| agent + captioner | told recall | told precision | house F1 ↑ | rooms told | "
+                            "consistency | repetition ↓ | Cov>1% (Table II) | area seen (m²) | episodes | verified |\n"
+                            "|---|---|---|---|---|---|---|---|---|---|---|")
+
+
+def explain_table(results: list[dict[str, Any]]) -> str:
+    """The explore-and-explain track of one episode set as Markdown (:func:`explain_ranked`):
+    Table III under :data:`EXPLAIN_SPEAKER` in %, beside Table II's Cov>1 % and the area seen."""
+    from ex2_gym.metrics.house import TABLE_THREE
+
+    lines = [EXPLAIN_HEAD]
+    for r in explain_ranked(results):
+        m = r["speech"]["columns"][EXPLAIN_SPEAKER]
+        lines.append(f"| {r['name'].replace('+', ' + ')} | " + " | ".join(_cell(m[k], 100.0, 1) for k in TABLE_THREE)
+                     + f" | {_cell(m['cov>1%'], 100.0, 1)} | {_cell(r['summary']['area'], digits=1)} | "
+                     f"{r['episodes']} | {verification(r)} |")
+    return "\n".join(lines)
+
+
+def house_table(results: list[dict[str, Any]]) -> str:
+    """Table III: how much of the house each run's speech told about (:mod:`ex2_gym.metrics.house`),
+    in %, one row per run × speaker column, ranked by house F1 within each speaker column."""
+    from ex2_gym.metrics.house import TABLE_THREE
+
+    rows = []
+    for r in results:
+        if not has_table_three(r):
+            continue
+        label = r["name"].replace("+", " + ")
+        for key, m in r["speech"]["columns"].items():
+            rows.append((key, -((m["house_f1"] or {}).get("mean") or 0.0),
+                         f"| {label} | {key} | " + " | ".join(_cell(m[k], 100.0, 1) for k in TABLE_THREE)
+                         + f" | {r['episodes']} ({r['episode_set']['name']}) |"))
+    rows.sort(key=lambda x: (x[0], x[1]))
+    return "\n".join([HOUSE_HEAD] + [row for *_, row in rows])
 
 
 def provenance_lines(results: list[dict[str, Any]]) -> list[str]:
@@ -524,6 +586,15 @@ def write_leaderboard(results_dir: Path, path: Path) -> Path:
                 lines += ["How each learned captioner was trained, as its run declares it (the records' "
                           "`captioner.provenance`, not checked by the replay):", "",
                           *trained, ""]
+    for name in sorted({r["episode_set"]["name"] for r in explain_ranked(results)}):
+        lines += [f"## Explore and explain (Table III), episode set `{name}`", "",
+                  f"Agent + captioner pairs ranked by house F1 under the {EXPLAIN_SPEAKER} speaker: how much of the "
+                  "house reachable from the start the speech told about (told recall: the speaker-category "
+                  "instances seen above 1 % of a view whose caption named their category) and how much of what it "
+                  "named was in view (told precision), over the whole episode; rooms told, consistency of names and "
+                  "repetition beside them (`docs/house.md`). Table II's Cov>1% scores each caption alone, which an "
+                  "agent that never moves can win. In %, means ± 95 % confidence intervals over episodes.", "",
+                  explain_table([r for r in results if r["episode_set"]["name"] == name]), ""]
     submissions, _ = board_paths(path)
     unkept = [f.stem for f in files if not (submissions / f"{f.stem}.ex2sub").is_file()]
     if unkept:

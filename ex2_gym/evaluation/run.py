@@ -24,6 +24,23 @@ from ex2_gym.evaluation.episodes import Episode
 from ex2_gym.evaluation.records import RECORD_FORMAT, RECORD_VERSION, record_path, write_record
 
 MIN_OBJECT_FRACTION = 0.01
+#: The smallest share of a caption's view at which a speaker-category instance is recorded in its
+#: decision's ``instances`` (Table III counts those above 1 %; smaller ones are kept for other thresholds).
+MIN_RECORDED_FRACTION = 0.001
+
+
+def house_of(scene: Any, start: Any, speaker: set[int]) -> dict[str, list[list[Any]]]:
+    """What of the house an episode can reach from ``start`` (a record's ``house``): the rooms
+    with a navigable cell reachable from it (``[id, type]``), and the speaker-category instances
+    in those rooms (``[id, mpcat40 name]``; an instance whose room is not one of the scene's
+    rooms, as in a scan without regions, counts as reachable)."""
+    from ex2_gym.taxonomy import MPCAT40
+
+    rooms = scene.reachable_rooms(float(start[0]), float(start[1]))
+    reachable, known = {r.id for r in rooms}, {r.id for r in scene.rooms}
+    return {"rooms": [[r.id, r.type] for r in rooms],
+            "instances": [[i.id, MPCAT40[i.category]] for i in scene.instances
+                          if i.category in speaker and (i.room in reachable or i.room not in known)]}
 RESOLUTION = 84  # the navigation agents' camera (they see 84x84 after preprocessing)
 
 
@@ -269,6 +286,7 @@ class _Episode:
                                                                     "start_pose": episode.start})
         self.speaker = set(speaker_category_indices())
         self.house_objects = {i.id for i in env.sim.scene.instances if i.category in self.speaker}
+        self.house = house_of(env.sim.scene, episode.start, self.speaker)
         self.seen: set[int] = set()
         self.look()
         self.stack = FrameStack(resolution, resolution)
@@ -301,8 +319,10 @@ class _Episode:
         if (t + 1) % 50 == 0 or t + 1 == steps:
             self.area.append(round(self.info["area_seen"], 4))
         if (t + 1) % spec.speaker_period == 0:
+            room = self.env.sim.scene.room_at(*self.info["pose"][:2])
             self.decisions.append({"step": t + 1, "objects": int(self.info["num_speaker_objects"]),
-                                   "depth": round(float(self.info["mean_depth"]), 5)})
+                                   "depth": round(float(self.info["mean_depth"]), 5),
+                                   "room": None if room is None else room.id})
         if len(self.frames) == 201 or t + 1 == steps:  # score in chunks, keep memory small
             n = len(self.frames) - 1
             self.surprisal.extend(float(s) for s in reference.score(np.stack(self.frames),
@@ -310,9 +330,10 @@ class _Episode:
             self.frames = self.frames[-1:]
 
 
-    def caption_view(self, captioner: Any) -> tuple[Any, dict[str, float]]:
-        """The view at the captioner's resolution from the agent's pose, and its category
-        fractions."""
+    def caption_view(self, captioner: Any) -> tuple[Any, dict[str, float], list[list[Any]]]:
+        """The view at the captioner's resolution from the agent's pose, its category
+        fractions, and its speaker-category instances as ``[id, mpcat40 name, fraction]``
+        (those covering at least :data:`MIN_RECORDED_FRACTION` of it)."""
         from ex2_gym.captioning import View
         from ex2_gym.sim import CameraConfig
         from ex2_gym.sim.renderer import Renderer
@@ -325,35 +346,37 @@ class _Episode:
         frame = sim.render_with(self._caption_renderer[1])
         frac = np.bincount(frame.category.ravel(), minlength=len(MPCAT40)) / frame.category.size
         fractions = {MPCAT40[i]: round(float(f), 5) for i, f in enumerate(frac) if f > 0}
+        ids, counts = np.unique(frame.instance, return_counts=True)
+        category = sim.scene.instance_category
+        instances = [[int(i), MPCAT40[int(category[i])], round(float(c) / frame.instance.size, 5)]
+                     for i, c in zip(ids, counts)
+                     if i and int(category[i]) in self.speaker and c >= MIN_RECORDED_FRACTION * frame.instance.size]
         privileged = getattr(captioner, "privileged", False) is True
         view = View(frame.rgb, frame.depth if getattr(captioner, "uses_depth", False) else None,
                     frame.category if privileged else None, frame.instance if privileged else None)
-        return view, fractions
+        return view, fractions, instances
 
 
 def _caption(eps: list[_Episode], spec: RunSpec, captioner: Any, alarm: StepAlarm) -> None:
     """Caption the current view of every episode of the batch, once, with one describe() call."""
     from ex2_gym.captioning import check_captions
 
-    pairs = [e.caption_view(captioner) for e in eps]
+    views = [e.caption_view(captioner) for e in eps]
     step = eps[0].decisions[-1]["step"]
     where = f"step {step} of {', '.join(e.episode.id for e in eps)}"
     if spec.replay is not None:
         texts = [spec.replay.captions[e.episode.id][len(e.decisions) - 1] for e in eps]
-        for e, text, (_, fractions) in zip(eps, texts, pairs):
-            e.decisions[-1]["text"] = text
-            e.decisions[-1]["category_fractions"] = fractions
-        return
-    try:
-        with alarm.limit(f"captioner {spec.captioner!r}'s describe() at {where}"):
-            texts = captioner.describe([v for v, _ in pairs])
-    except StepTimeoutError:
-        raise
-    except Exception as exc:
-        raise RuntimeError(f"captioner {spec.captioner!r} raised {type(exc).__name__} at {where}: {exc}") from exc
-    for e, text, (_, fractions) in zip(eps, check_captions(str(spec.captioner), texts, len(eps), where), pairs):
-        e.decisions[-1]["text"] = text
-        e.decisions[-1]["category_fractions"] = fractions
+    else:
+        try:
+            with alarm.limit(f"captioner {spec.captioner!r}'s describe() at {where}"):
+                texts = captioner.describe([v[0] for v in views])
+        except StepTimeoutError:
+            raise
+        except Exception as exc:
+            raise RuntimeError(f"captioner {spec.captioner!r} raised {type(exc).__name__} at {where}: {exc}") from exc
+        texts = check_captions(str(spec.captioner), texts, len(eps), where)
+    for e, text, (_, fractions, instances) in zip(eps, texts, views):
+        e.decisions[-1].update(text=text, category_fractions=fractions, instances=instances)
 
 
 def _check_action(a: object, spec: RunSpec, t: int, episode: Episode) -> int:
@@ -392,7 +415,8 @@ def _record(e: _Episode, spec: RunSpec, reference: str) -> dict[str, Any]:
         "poses": e.poses, "collisions": e.collisions, "area_seen": e.area, "new_area": e.new_area,
         "surprisal": [round(s, 5) for s in e.surprisal],
         "objects_seen": len(e.seen & e.house_objects), "objects_total": len(e.house_objects),
-        "speaker_period": spec.speaker_period, "decisions": e.decisions,
+        "seen_instances": sorted(e.seen & e.house_objects),
+        "speaker_period": spec.speaker_period, "decisions": e.decisions, "house": e.house,
     }
     if replay is not None and replay.captioner is not None:
         doc["captioner"] = replay.captioner

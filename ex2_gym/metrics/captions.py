@@ -36,7 +36,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -141,17 +141,25 @@ def _diversity_from(na: int, nb: int, i: float) -> float:
 @dataclass(frozen=True)
 class Caption:
     """One utterance: the step it was said at, its text, and the view's pixel fraction per
-    mpcat40 category name."""
+    mpcat40 category name; from version-4 records also its view's speaker-category instances
+    ``(id, category, fraction)`` and the room the agent stood in (Table III,
+    :mod:`ex2_gym.metrics.house`)."""
 
     step: int
     text: str
     category_fractions: dict[str, float]
+    instances: tuple[tuple[int, str, float], ...] | None = None
+    room: int | None = None
 
 
 @dataclass(frozen=True)
 class EpisodeSpeech:
+    """An episode's speech and, from version-4 records, the part of its house it could reach
+    (``{"rooms": [[id, type], ...], "instances": [[id, category], ...]}``)."""
+
     episode: str
     captions: tuple[Caption, ...]
+    house: dict[str, list[list[Any]]] | None = None
 
 
 @dataclass

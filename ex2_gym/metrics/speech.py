@@ -5,7 +5,8 @@ and one caption of the view (``ex2_gym.evaluation.records``). :func:`speech_of` 
 to a record: the decisions where it speaks, with their captions (an empty caption says
 nothing and is dropped), become the episode's speech, scored by
 :mod:`ex2_gym.metrics.captions` (coverage, precision, F1, diversity between consecutive
-captions *that the policy let through*, loquacity).
+captions *that the policy let through*, loquacity) and, from version-4 records, by
+:mod:`ex2_gym.metrics.house` (Table III: how much of the house the speech told about).
 """
 
 from __future__ import annotations
@@ -38,16 +39,19 @@ def speech_of(record: dict[str, Any], policy: SpeakerPolicy, scale: float | None
     """The captions ``policy`` lets through in ``record``."""
     decisions = record["decisions"]
     signals = [signals_of(d["step"], d["objects"], d["depth"], record["surprisal"], scale) for d in decisions]
-    captions = [Caption(decisions[i]["step"], decisions[i]["text"], dict(decisions[i]["category_fractions"]))
-                for i in speaking_steps(policy, signals) if decisions[i]["text"].strip()]
-    return EpisodeSpeech(record["episode"], tuple(captions))
+    captions = [Caption(d["step"], d["text"], dict(d["category_fractions"]),
+                        None if d.get("instances") is None else tuple(tuple(x) for x in d["instances"]), d.get("room"))
+                for d in (decisions[i] for i in speaking_steps(policy, signals)) if d["text"].strip()]
+    return EpisodeSpeech(record["episode"], tuple(captions), record.get("house"))
 
 
 def table_two(records: Sequence[dict[str, Any]], scoring: CaptionScoring = CaptionScoring(),
               policies: Sequence[SpeakerPolicy] | None = None
               ) -> dict[str, tuple[list[EpisodeSpeech], dict[str, Summary]]]:
     """Per policy column (:func:`policy_key`): the episodes' speech and the summary of every
-    caption measure (Cov, P, F1 per threshold, div, loquacity)."""
+    caption measure (Cov, P, F1 per threshold, div, loquacity) and, from version-4 records,
+    of Table III's house measures (:mod:`ex2_gym.metrics.house`)."""
+    from ex2_gym.metrics.house import house_columns
     from ex2_gym.metrics.language import WordVectors
 
     check_captioned(records, "records")
@@ -56,7 +60,8 @@ def table_two(records: Sequence[dict[str, Any]], scoring: CaptionScoring = Capti
     out = {}
     for policy in policies or table_policies():
         speech = [speech_of(r, policy, scale) for r in records]
-        out[policy_key(policy)] = (speech, summarise(score_episodes(speech, scoring, vectors), scoring))
+        out[policy_key(policy)] = (speech, summarise(score_episodes(speech, scoring, vectors), scoring)
+                                   | house_columns(speech, vectors))
     return out
 
 

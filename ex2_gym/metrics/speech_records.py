@@ -14,10 +14,18 @@ an episode; ``text`` a string; ``category_fractions`` maps mpcat40 category name
 fraction of the view's pixels in [0, 1] (categories absent from the map cover 0), or is the
 42-long list of ``info["category_fractions"]``.
 
-**Caption scores** (``"format": "ex2-caption-scores"``, ``"version": 1``): the scoring
+Version 2 (what ``ex2-bench`` writes from version-4 episode records) adds what Table III needs
+(:mod:`ex2_gym.metrics.house`): per episode ``house`` (``{"rooms": [[id, type], ...],
+"instances": [[id, mpcat40 name], ...]}``, what is reachable from its start), and per caption
+``instances`` (``[[id, mpcat40 name, fraction], ...]``, the speaker-category instances in its
+view) and ``room`` (the id of the room the agent stood in, or ``null``). Version 1 files still
+read; they have no Table III.
+
+**Caption scores** (``"format": "ex2-caption-scores"``, ``"version": 2``): the scoring
 configuration, the spaCy and GloVe versions, one entry per episode (coverage per threshold,
 the count of captions skipped for an empty c*, diversity, loquacity, nouns, and precision and
-F1 per threshold) and the summary (mean, ci95, n per measure).
+F1 per threshold; from version-2 speech records also its Table III values under ``house``) and
+the summary (mean, ci95, n per measure, Table III's columns among them).
 """
 
 from __future__ import annotations
@@ -26,19 +34,22 @@ import json
 import os
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any, Final, Literal
+from typing import Annotated, Any, Final, Literal
 
-from pydantic import field_validator
+from pydantic import BeforeValidator, field_validator
 
 from ex2_gym.metrics.captions import Caption, CaptionScoring, EpisodeScores, EpisodeSpeech
+from ex2_gym.metrics.house import House, HouseScores
 from ex2_gym.metrics.language import MAX_CAPTION_CHARS
 from ex2_gym.metrics.stats import Summary
-from ex2_gym.schema import Count, Document, Fraction, NonEmptyStr, Text, parse_json, validate
+from ex2_gym.schema import Count, Document, Fraction, NonEmptyStr, Positive, Text, as_tuple, parse_json, validate
 from ex2_gym.taxonomy import CATEGORY_INDEX, MPCAT40
 
 RECORDS_FORMAT: Final[str] = "ex2-speech-records"
 SCORES_FORMAT: Final[str] = "ex2-caption-scores"
-VERSION: Final[int] = 1
+VERSION: Final[int] = 2
+#: The caption-scores format's version (2 adds Table III's per-episode values and summary).
+SCORES_VERSION: Final[int] = 2
 
 
 class RecordError(ValueError):
@@ -51,6 +62,8 @@ class SpokenCaption(Document):
     step: Count
     text: Text
     category_fractions: dict[str, Fraction]
+    instances: list[Annotated[tuple[Positive, NonEmptyStr, Fraction], BeforeValidator(as_tuple)]] | None = None
+    room: Count | None = None
 
     @field_validator("text")
     @classmethod
@@ -86,6 +99,7 @@ class SpokenCaption(Document):
 class SpokenEpisode(Document):
     episode: NonEmptyStr
     captions: list[SpokenCaption]
+    house: House | None = None
 
     @field_validator("captions")
     @classmethod
@@ -101,7 +115,7 @@ class SpeechRecords(Document):
     """A speech-records file (the module docstring gives the format)."""
 
     format: Literal["ex2-speech-records"]
-    version: Literal[1]
+    version: Literal[1, 2]
     episodes: list[SpokenEpisode]
 
 
@@ -115,7 +129,11 @@ def parse_speech_records(data: Any, source: str = "<records>") -> list[EpisodeSp
         if ep.episode in seen:
             raise RecordError(f"{source}: episode {ep.episode!r} appears twice; episode names must be unique")
         seen.add(ep.episode)
-        out.append(EpisodeSpeech(ep.episode, tuple(Caption(c.step, c.text, c.category_fractions) for c in ep.captions)))
+        house = None if ep.house is None else {"rooms": [list(r) for r in ep.house.rooms],
+                                                "instances": [list(i) for i in ep.house.instances]}
+        out.append(EpisodeSpeech(ep.episode, tuple(
+            Caption(c.step, c.text, c.category_fractions, None if c.instances is None else tuple(c.instances), c.room)
+            for c in ep.captions), house))
     return out
 
 
@@ -134,26 +152,40 @@ def load_speech_records(path: str | os.PathLike[str]) -> list[EpisodeSpeech]:
 
 
 def dump_speech_records(episodes: list[EpisodeSpeech]) -> dict[str, Any]:
+    """The speech-records document of ``episodes`` (version 2; the Table III fields only where
+    the episodes carry them)."""
+    def caption(c: Caption) -> dict[str, Any]:
+        doc = asdict(c)
+        if c.instances is None:
+            del doc["instances"], doc["room"]
+        else:
+            doc["instances"] = [list(i) for i in c.instances]
+        return doc
+
     return {"format": RECORDS_FORMAT, "version": VERSION, "episodes": [
-        {"episode": e.episode, "captions": [asdict(c) for c in e.captions]} for e in episodes]}
+        {"episode": e.episode, "captions": [caption(c) for c in e.captions]}
+        | ({} if e.house is None else {"house": e.house}) for e in episodes]}
 
 
 def scores_document(scores: list[EpisodeScores], summary: dict[str, Summary],
-                    scoring: CaptionScoring) -> dict[str, Any]:
-    """The caption-scores JSON document (module docstring)."""
+                    scoring: CaptionScoring, houses: list[HouseScores] | None = None,
+                    house_summary: dict[str, Summary] | None = None) -> dict[str, Any]:
+    """The caption-scores JSON document (module docstring); with ``houses``, each episode's
+    Table III values under ``house`` and their summary beside Table II's."""
     import spacy
 
     from ex2_gym.metrics.language import spacy_pipeline
 
     return {
-        "format": SCORES_FORMAT, "version": VERSION,
+        "format": SCORES_FORMAT, "version": SCORES_VERSION,
         "scoring": {"categories": list(scoring.categories), "thresholds": list(scoring.thresholds),
                     "profit_threshold": scoring.profit_threshold,
                     "spacy": spacy.__version__,
                     "spacy_model": f"{spacy_pipeline().meta['name']} {spacy_pipeline().meta['version']}",
                     "vectors": "glove-6B-50d"},
-        "episodes": [asdict(s) for s in scores],
-        "summary": {k: asdict(v) for k, v in summary.items()},
+        "episodes": [asdict(s) | ({} if houses is None else {"house": asdict(houses[k])})
+                     for k, s in enumerate(scores)],
+        "summary": {k: asdict(v) for k, v in (summary | (house_summary or {})).items()},
     }
 
 

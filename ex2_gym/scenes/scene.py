@@ -178,6 +178,43 @@ class Scene:
         """Area in m² where the body's centre may stand (largest connected region)."""
         return float(largest_component(self.navmap.navigable()).sum() * self.navmap.cell**2)
 
+    def reachable(self, x: float, y: float) -> np.ndarray:
+        """The navigable cells reachable from the point (x, y): the 4-connected component of
+        :meth:`NavigableMap.navigable` holding the point's cell, or the nearest navigable cell's
+        when the point's own is not navigable (a start on a cell's edge); all False without
+        navigable cells."""
+        from scipy.ndimage import label
+
+        nav = self.navmap.navigable()
+        labels, n = label(nav)
+        if n == 0:
+            return np.zeros_like(nav, dtype=bool)
+        row, col = self.navmap.world_to_cell(x, y)
+        rows, cols = np.nonzero(nav)
+        k = int(np.argmin((rows - int(row)) ** 2 + (cols - int(col)) ** 2))
+        return labels == labels[rows[k], cols[k]]
+
+    def room_at(self, x: float, y: float) -> Room | None:
+        """The room whose footprint holds the point (x, y), the smallest where footprints
+        overlap; ``None`` outside every room."""
+        from matplotlib.path import Path as Polygon
+
+        inside = [r for r in self.rooms if len(r.footprint) >= 3 and Polygon(r.footprint).contains_point((x, y))]
+        return min(inside, key=lambda r: r.area) if inside else None
+
+    def reachable_rooms(self, x: float, y: float) -> tuple[Room, ...]:
+        """The rooms with a navigable cell reachable from (x, y) (:meth:`reachable`) inside
+        their footprint."""
+        from matplotlib.path import Path as Polygon
+
+        rows, cols = np.nonzero(self.reachable(x, y))
+        if len(rows) == 0:
+            return ()
+        xs, ys = self.navmap.cell_to_world(rows, cols)
+        points = np.column_stack([xs, ys])
+        return tuple(r for r in self.rooms
+                     if len(r.footprint) >= 3 and Polygon(r.footprint).contains_points(points).any())
+
     def validate(self, where: str = "scene") -> None:
         """Check array shapes, dtypes, index ranges and finiteness; raise ``SceneFileError``."""
         v, f = self.vertices, self.faces
