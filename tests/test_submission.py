@@ -399,3 +399,54 @@ def test_leaderboard_markdown_keeps_declared_text_as_text(tmp_path):
     html = markdown.markdown(board, extensions=["tables"])
     assert "<img" not in html and "<script" not in html
     assert "&lt;img src=x onerror" in html  # shown, as text
+
+
+def _numbers(doc, path=""):  # type: ignore[no-untyped-def]
+    """Every numeric leaf of a JSON document, as (path, container, key)."""
+    items = doc.items() if isinstance(doc, dict) else enumerate(doc) if isinstance(doc, list) else ()
+    for key, value in items:
+        where = f"{path}.{key}" if isinstance(doc, dict) and path else (str(key) if isinstance(doc, dict)
+                                                                         else f"{path}[{key}]")
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            yield where, doc, key
+        else:
+            yield from _numbers(value, where)
+
+
+def test_score_against_checks_every_field_of_a_whole_replay(runs, tmp_path, capsys):
+    """A whole replay is compared with every field of the row's results (issue 43): a forged
+    Table II cell or summary fails naming the field, and so does a change to any single number
+    of the file (Table III, Spearman, per-episode scores, counts) beyond the replay tolerance."""
+    from ex2_gym.evaluation.scoring import MAY_DIFFER, document_difference
+
+    sub = runs["cap"].with_suffix(".ex2sub")
+    assert _score(runs, sub, tmp_path / "first") == 0
+    row = json.loads((tmp_path / "first" / "results.json").read_text())
+    assert "house_f1" in row["speech"]["columns"]["object>1"]
+    capsys.readouterr()
+    assert _score(runs, sub, tmp_path / "again", "--against", str(tmp_path / "first" / "results.json")) == 0
+    assert "gives every field of the row's results" in capsys.readouterr().out
+    forged = copy.deepcopy(row)
+    forged["speech"]["columns"]["object>1"]["cov>1%"]["mean"] = 0.123
+    (tmp_path / "forged.json").write_text(json.dumps(forged))
+    assert _score(runs, sub, tmp_path / "again", "--against", str(tmp_path / "forged.json")) == 1
+    assert "speech.columns.object>1.cov>1%.mean" in capsys.readouterr().err
+    forged = copy.deepcopy(row)
+    forged["summary"]["area"]["mean"] = 999.0
+    (tmp_path / "forged.json").write_text(json.dumps(forged))
+    assert _score(runs, sub, tmp_path / "again", "--against", str(tmp_path / "forged.json")) == 1
+    assert "summary.area.mean" in capsys.readouterr().err
+    leaves = list(_numbers(row))
+    assert len(leaves) > 300
+    for where, _, _ in leaves:
+        edited = copy.deepcopy(row)
+        holder = next(h for w, h, _ in _numbers(edited) if w == where)
+        key = next(k for w, _, k in _numbers(edited) if w == where)
+        holder[key] = holder[key] * 1.01 + 0.02
+        if where in MAY_DIFFER:
+            continue
+        problem = document_difference(row, edited)
+        assert problem is not None and where in problem, where
+    older = copy.deepcopy(row)
+    del older["speech"]["columns"]["object>1"]["house_f1"]
+    assert "only the replay has it" in document_difference(row, older)

@@ -144,9 +144,10 @@ def _same_score(field: str, a: Any, b: Any) -> bool:
 def row_disagreement(row: dict[str, Any], doc: dict[str, Any], replayed: dict[str, Any]) -> str | None:
     """Why a replay does not re-verify a board row (``benchmark/results/*.json``), or None: the
     submission must be the row's (its :func:`~ex2_gym.evaluation.submission.content_sha256`, or for a
-    row published before that was recorded, the file's SHA-256) and each replayed episode's
+    row published before that was recorded, the file's SHA-256), each replayed episode's
     scores must equal the row's (numbers within :data:`REPLAY_RTOL`, area also within
-    :data:`REPLAY_AREA_ATOL`)."""
+    :data:`REPLAY_AREA_ATOL`), and a whole replay must give every field of the row's file
+    (:func:`document_difference`): summary, Tables II and III, Spearman, provenance."""
     from ex2_gym.evaluation.submission import content_sha256
 
     v = row.get("verification") or {}
@@ -163,7 +164,58 @@ def row_disagreement(row: dict[str, Any], doc: dict[str, Any], replayed: dict[st
         if field is not None:
             return (f"episode {p['episode']}: {field} {p.get(field)!r} from the replay, "
                     f"{None if q is None else q.get(field)!r} on the row")
+    if len(replayed["per_episode"]) == len(row["per_episode"]):  # a whole replay: every field of the file
+        return document_difference(replayed, row)
     return None
+
+
+#: The fields of a results file that a replay may give otherwise: the SHA-256 of the file that
+#: was replayed (the committed submission is the claims-free copy; its content checksum is
+#: compared instead).
+MAY_DIFFER: Final[frozenset[str]] = frozenset({"verification.submission_sha256"})
+
+
+def document_difference(replayed: Any, row: Any, path: str = "") -> str | None:
+    """The first field in which a whole replay's results differ from the row's, or None: every
+    key of both files (but :data:`MAY_DIFFER`), lists item by item, numbers as
+    :func:`_same_score` compares them (the key names the tolerance), everything else exactly.
+    A key only one side has is a difference too: a row scored by an older ex2-gym lacks the
+    newer columns, and says so."""
+    if path in MAY_DIFFER:
+        return None
+    if isinstance(replayed, dict) and isinstance(row, dict):
+        for key in list(replayed) + [k for k in row if k not in replayed]:
+            where = f"{path}.{key}" if path else str(key)
+            if where in MAY_DIFFER:
+                continue
+            if key not in row or key not in replayed:
+                side = "the replay" if key in replayed else "the row"
+                return (f"field {where}: only {side} has it (the row was scored by another ex2-gym results version: "
+                        "replay its submission and publish it again)")
+            problem = document_difference(replayed[key], row[key], where)
+            if problem:
+                return problem
+        return None
+    if isinstance(replayed, list) and isinstance(row, list):
+        if len(replayed) != len(row):
+            return f"field {path}: {len(replayed)} entries from the replay, {len(row)} on the row"
+        for k, (a, b) in enumerate(zip(replayed, row)):
+            problem = document_difference(a, b, f"{path}[{k}]")
+            if problem:
+                return problem
+        return None
+    key = path.rsplit(".", 1)[-1].split("[")[0]
+    if isinstance(replayed, (int, float)) and isinstance(row, (int, float)) and \
+            not isinstance(replayed, bool) and not isinstance(row, bool):
+        if path.startswith("spearman"):  # a rank statistic: a replay on another CPU may swap near-ties
+            same = math.isclose(replayed, row, rel_tol=REPLAY_RTOL, abs_tol=REPLAY_RTOL)
+        elif isinstance(replayed, float) or isinstance(row, float):
+            same = _same_score(key, float(replayed), row)
+        else:
+            same = replayed == row
+    else:
+        same = replayed == row
+    return None if same else f"field {path}: {replayed!r} from the replay, {row!r} on the row"
 
 
 def _score_parser() -> argparse.ArgumentParser:
@@ -186,7 +238,8 @@ def _score_parser() -> argparse.ArgumentParser:
     parser.add_argument("--leaderboard", action="store_true", help=argparse.SUPPRESS)  # moved: benchmark/publish.py
     parser.add_argument("--against", type=Path, default=None, metavar="RESULTS.json",
                         help="re-verify a board row: exit 0 only if this is the row's submission and its replay "
-                             "gives the row's per-episode scores (--against benchmark/results/random-test-216.json)")
+                             "gives the row's results: every field for a whole replay, the per-episode scores of a "
+                             "partial one (--against benchmark/results/random-test-216.json)")
     return parser
 
 
@@ -243,8 +296,11 @@ def _verified(row: dict[str, Any], doc: dict[str, Any], results: dict[str, Any],
     if problem:
         print(f"ex2-bench score: not verified against {against}: {problem}", file=sys.stderr)
         return False
-    print(f"verified: {where} is the submission of {against} and its replay of {len(results['per_episode'])} "
-          "episodes gives the row's scores")
+    n, total = len(results["per_episode"]), len(row["per_episode"])
+    what = ("gives every field of the row's results (summary, Tables I to III, Spearman, provenance; only "
+            f"{', '.join(sorted(MAY_DIFFER))} may differ)") if n == total else \
+        f"gives the row's scores of those episodes (the summary and Tables II and III need all {total})"
+    print(f"verified: {where} is the submission of {against} and its replay of {n} episodes {what}")
     return True
 
 
