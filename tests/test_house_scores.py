@@ -93,3 +93,34 @@ def test_room_types_are_named_by_their_own_words():
     assert room_named("two living rooms", "living_room") and room_named("the kitchens", "kitchen")
     assert not room_named("a room with a sofa", "living_room") and not room_named("a kitchenette", "kitchen")
     assert not room_named("anything", "")
+
+
+def test_naming_every_category_wins_table_two_but_not_table_three(oracle_mini_run):
+    """On the oracle's own mini run, a captioner that names all 15 speaker categories in every
+    caption (a third-party plugin's trick) covers more than the oracle in Table II, and tells
+    about more of the house, but far less precisely: its house F1 is below the oracle's."""
+    import dataclasses
+    import json
+
+    from ex2_gym.evaluation.records import read_record
+    from ex2_gym.metrics.captions import score_episodes, summarise
+    from ex2_gym.metrics.house import score_houses, summarise_houses
+    from ex2_gym.metrics.speech import speech_of
+    from ex2_gym.speaker import make_policy, paper_scale
+    from ex2_gym.taxonomy import SPEAKER_CATEGORIES
+
+    out, _ = oracle_mini_run
+    records = [read_record(p) for p in sorted((out / "records").rglob("*.json"))]
+    policy = make_policy("object", 1)
+    oracle = [speech_of(r, policy, paper_scale()) for r in records]
+    every = "a " + ", a ".join(c.replace("_", " ") for c in SPEAKER_CATEGORIES)
+    trick = [dataclasses.replace(e, captions=tuple(dataclasses.replace(c, text=every) for c in e.captions))
+             for e in oracle]
+    table2 = {name: summarise(score_episodes(s))["cov>1%"].mean for name, s in (("oracle", oracle), ("trick", trick))}
+    table3 = {name: summarise_houses(score_houses(s)) for name, s in (("oracle", oracle), ("trick", trick))}
+    assert table2["trick"] > table2["oracle"]
+    assert table3["trick"]["told_recall"].mean >= table3["oracle"]["told_recall"].mean
+    assert table3["trick"]["told_precision"].mean < table3["oracle"]["told_precision"].mean / 2
+    assert table3["trick"]["house_f1"].mean < table3["oracle"]["house_f1"].mean
+    written = json.loads((out / "results.json").read_text())["speech"]["columns"]["object>1"]["house_f1"]["mean"]
+    assert table3["oracle"]["house_f1"].mean == pytest.approx(written)
