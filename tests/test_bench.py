@@ -66,8 +66,8 @@ def test_records_do_not_depend_on_batch_size_or_workers(tmp_path):
 def test_bench_runs_resumes_and_is_independent_of_workers(tmp_path):
     one = _bench("--agent", "baselines.random", "--split", "mini", "--episodes", "2", "--out", str(tmp_path / "a"))
     assert one.returncode == 0, one.stderr
-    assert ("| agent | area seen (m²) ↑ | objects seen (%) ↑ | exploration surprisal ↑ | "
-            "surprisal (paper's measure) | episodes |") in one.stdout
+    assert ("| agent | area seen (m²) ↑ | coverage ratio (%) | area at 100 / 250 / 500 steps (m²) | "
+            "objects seen (%) ↑ | exploration surprisal ↑ | surprisal (paper's measure) | episodes |") in one.stdout
     two = _bench("--agent", "baselines.random", "--split", "mini", "--episodes", "2", "--workers", "2",
                  "--out", str(tmp_path / "b"))
     assert two.returncode == 0, two.stderr

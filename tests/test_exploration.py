@@ -172,7 +172,7 @@ def test_a_privileged_agent_runs_in_its_own_track(tmp_path):
     assert res.returncode == 0, res.stderr
     results = json.loads((tmp_path / "run" / "results.json").read_text())
     assert results["track"] == "privileged" and results["name"] == "peek_agent-privileged"
-    assert results["version"] == 3
+    assert results["version"] == 4
     assert set(results["spearman"]) == {"surprisal", "novel_surprisal", "explore_surprisal"}
 
     from ex2_gym.evaluation.report import write_leaderboard
@@ -186,8 +186,12 @@ def test_a_privileged_agent_runs_in_its_own_track(tmp_path):
     assert "exploration surprisal" in board and "Spearman correlation with area seen over the episodes" in board
     assert "against the random agent" not in board  # no random row here
     assert "scored v2" not in board  # the legend names v2 rows only when the board has one
+    assert "scored v3" not in board
     (tmp_path / "results" / "b.json").write_text(json.dumps(std | {"version": 2}))
     assert "Rows marked *scored v2*" in write_leaderboard(tmp_path / "results", tmp_path / "board.md").read_text()
+    (tmp_path / "results" / "b.json").write_text(json.dumps(std | {"version": 3}))
+    board = write_leaderboard(tmp_path / "results", tmp_path / "board.md").read_text()
+    assert "Rows marked *scored v3*" in board and "scored v2" not in board
 
 
 def test_the_board_says_which_runs_see_more_or_less_than_random(tmp_path):
@@ -243,3 +247,55 @@ def test_runs_compare_episode_by_episode(tmp_path, capsys):
     with pytest.raises(SystemExit) as bad:
         main([str(tmp_path / "bad.json"), "--against", str(tmp_path / "b.json")])
     assert bad.value.code == 2 and "bad.json: not an 'ex2-nav-results' file" in capsys.readouterr().err
+
+
+def test_coverage_ratio_and_budgets_by_hand():
+    """Area seen after 100, 250 and 500 steps is the record's area at those steps (one entry
+    every 50 steps); the coverage ratio divides by the explorable floor; the curve is the
+    mean and 95 % interval over episodes at every 50 steps (issue 46)."""
+    from scipy.stats import t
+
+    from ex2_gym.metrics.navigation import area_at, area_curve, coverage_ratio, episode_scores
+
+    def record(areas: list[float], reachable: float | None) -> dict:
+        return {"episode": "e", "steps": 50 * len(areas), "area_seen": areas, "surprisal": [0.0] * 50 * len(areas),
+                "start": [0.0, 0.0, 0.0], "poses": [[0.0, 0.0, 0.0]] * 50 * len(areas), "objects_seen": 1,
+                "objects_total": 2, "new_area": [0.0] * 50 * len(areas),
+                **({} if reachable is None else {"house": {"reachable_area": reachable}})}
+
+    a = record([1.0 * (k + 1) for k in range(20)], 40.0)  # 1 m² more every 50 steps, 40 m² explorable
+    assert (area_at(a, 100), area_at(a, 250), area_at(a, 500), area_at(a, 1000)) == (2.0, 5.0, 10.0, 20.0)
+    assert area_at(a, 120) is None and area_at(a, 2000) is None
+    assert coverage_ratio(a) == 0.5 and coverage_ratio(a, 250) == 5.0 / 40.0
+    scores = episode_scores(a)
+    assert (scores["area_100"], scores["coverage_500"], scores["coverage"]) == (2.0, 0.25, 0.5)
+    old = record([1.0] * 20, None)  # a record before version 4: no explorable floor, no ratio
+    assert coverage_ratio(old) is None and episode_scores(old)["area_250"] == 1.0
+    b = record([3.0 * (k + 1) for k in range(20)], 60.0)
+    curve = area_curve([a, b])
+    assert curve["steps"] == list(range(50, 1001, 50))
+    assert curve["mean"][1] == (2.0 + 6.0) / 2
+    assert curve["ci95"][1] == pytest.approx(t.ppf(0.975, 1) * abs(6.0 - 2.0) / 2 ** 0.5 / 2 ** 0.5)
+
+
+def test_the_explorable_floor_holds_what_the_agent_sees(tmp_path):
+    """On a shipped house, the floor explorable from a start is the connected visible floor
+    around its navigable component: larger than that component, and no smaller than what the
+    frontier planner sees there in an episode."""
+    import json
+
+    from ex2_gym.evaluation.cli import main
+    from ex2_gym.scenes import load_scene
+
+    assert main(["--agent", "baselines.frontier", "--split", "mini", "--episodes", "1",
+                 "--out", str(tmp_path / "f")]) == 0
+    rec = json.loads(next((tmp_path / "f" / "records").rglob("*.json")).read_text())
+    scene = load_scene(rec["scene"])
+    x, y = rec["start"][:2]
+    cell = scene.navmap.cell ** 2
+    assert scene.reachable(x, y).sum() * cell < scene.explorable_floor(x, y).sum() * cell
+    assert rec["area_seen"][-1] <= rec["house"]["reachable_area"] + 1e-6
+    results = json.loads((tmp_path / "f" / "results.json").read_text())
+    p = results["per_episode"][0]
+    assert p["coverage"] == pytest.approx(p["area"] / rec["house"]["reachable_area"])
+    assert results["version"] == 4 and len(results["area_curve"]["steps"]) == 20

@@ -81,13 +81,19 @@ def mini_run(oracle_mini_run):
 
 
 def test_a_run_report_shows_results_json_sorts_and_draws(browser, mini_run):
+    from ex2_gym.evaluation.html import BUDGET_KEYS, PERCENT
+
     results = json.loads((mini_run / "results.json").read_text())
     _open(browser, mini_run / "report.html")
     _check_offline_and_quiet(browser)
     _not_blank(browser)
     for key, s in results["summary"].items():  # Table I: every cell is the results file's mean
         shown = _column(browser, "table-one", key)
-        assert shown == [pytest.approx(s["mean"] * (100 if key == "objects" else 1), abs=1e-9)]
+        if key in BUDGET_KEYS:
+            shown = _column(browser, "budgets", key)
+        assert shown == [pytest.approx(s["mean"] * (100 if key in PERCENT else 1), abs=1e-9)], key
+    curve = browser.find_elements("css selector", "#curve polyline.curve")  # the area curve, every 50 steps
+    assert len(curve) == 1 and len(curve[0].get_attribute("points").split()) == len(results["area_curve"]["steps"])
     per = results["per_episode"]
     assert _column(browser, "episodes", "area") == pytest.approx([p["area"] for p in per])
     assert _column(browser, "episodes", "explore_surprisal") == pytest.approx([p["explore_surprisal"] for p in per])
@@ -145,6 +151,8 @@ def test_the_board_page_shows_the_explore_and_explain_track_with_its_filter(brow
     m = run["speech"]["columns"]["object>1"]
     for key in ("told_recall", "house_f1", "repetition"):
         assert _column(browser, "explain", key) == [pytest.approx(100 * m[key]["mean"])]
+    curves = browser.find_elements("css selector", "#curves polyline.curve")  # only the version-4 row has one
+    assert [c.get_attribute("data-name") for c in curves] == ["bump+oracle"]
     Select(browser.find_element("id", "filter-track")).select_by_visible_text("explain")
     assert [r.is_displayed() for r in rows] == [True]
     assert not [r for r in browser.find_elements("css selector", "#board tbody tr") if r.is_displayed()]
@@ -184,6 +192,11 @@ def test_the_leaderboard_page_lists_every_row_filters_and_sorts(browser, tmp_pat
     assert areas == sorted(areas, reverse=True)
     head.click()
     assert _column(browser, "board", "area") == sorted(areas)
+    # the area curves of the rows shown, in one plot: rows scored before results version 4 have none
+    with_curve = [f for f in files if "area_curve" in json.loads(f.read_text())]
+    shown = [r.get_attribute("data-name") for r in rows if r.is_displayed()]
+    drawn = browser.find_elements("css selector", "#curves polyline.curve")
+    assert len(drawn) == len([f for f in with_curve if json.loads(f.read_text())["name"] in shown])
 
 
 def test_the_committed_board_page_links_every_row_to_its_evidence():

@@ -39,11 +39,16 @@ TRAJECTORY_POINTS: Final[int] = 250
 MAP_CELL: Final[float] = 0.08
 #: Table I's columns: key in ``results["summary"]``, heading.
 HEADINGS: Final[dict[str, str]] = {
-    "area": "area seen (m²)", "objects": "objects seen (%)", "explore_surprisal": "exploration surprisal",
-    "novel_surprisal": "novel-view surprisal", "surprisal": "paper's surprisal"}
+    "area": "area seen (m²)", "coverage": "coverage ratio (%)", "objects": "objects seen (%)",
+    "explore_surprisal": "exploration surprisal", "novel_surprisal": "novel-view surprisal",
+    "surprisal": "paper's surprisal", "area_100": "area at 100 steps", "area_250": "area at 250 steps",
+    "area_500": "area at 500 steps", "coverage_100": "coverage at 100 steps (%)",
+    "coverage_250": "coverage at 250 steps (%)", "coverage_500": "coverage at 500 steps (%)"}
+#: The measures given in % (shares of the house).
+PERCENT: Final[frozenset[str]] = frozenset({"objects", "coverage", "coverage_100", "coverage_250", "coverage_500"})
 #: Columns of the per-episode table: key in ``results["per_episode"]`` (or the motion), heading.
 EPISODE_COLUMNS: Final[tuple[tuple[str, str], ...]] = (
-    ("area", "area m²"), ("objects", "objects %"), ("explore_surprisal", "exploration"),
+    ("area", "area m²"), ("coverage", "coverage %"), ("objects", "objects %"), ("explore_surprisal", "exploration"),
     ("novel_surprisal", "novel-view"), ("surprisal", "paper's"), ("collisions", "collisions"),
     ("forward", "forward %"))
 
@@ -209,7 +214,8 @@ def _episode_rows(results: dict[str, Any], records: list[dict[str, Any]]) -> lis
         m = motion(r) if r is not None else {"forward": None, "collisions": None}
         objects = p.get("objects")
         rows.append({"episode": p["episode"], "scene": r["scene"] if r else "",
-                     "values": {"area": p.get("area"), "objects": None if objects is None else 100 * objects,
+                     "values": {"area": p.get("area"), "coverage": _scaled(p.get("coverage")),
+                                "objects": None if objects is None else 100 * objects,
                                 "explore_surprisal": p.get("explore_surprisal"),
                                 "novel_surprisal": p.get("novel_surprisal"), "surprisal": p.get("surprisal"),
                                 "collisions": m["collisions"],
@@ -217,13 +223,18 @@ def _episode_rows(results: dict[str, Any], records: list[dict[str, Any]]) -> lis
     return rows
 
 
-def _summary_cells(results: dict[str, Any]) -> list[dict[str, Any]]:
+#: Table I's columns in the report; the budgets go to a table of their own, beside the curve.
+BUDGET_KEYS: Final[tuple[str, ...]] = ("area_100", "area_250", "area_500", "coverage_100", "coverage_250",
+                                       "coverage_500")
+
+
+def _summary_cells(results: dict[str, Any], keys: tuple[str, ...] | None = None) -> list[dict[str, Any]]:
     from ex2_gym.evaluation.report import MEASURES
 
     cells = []
-    for key in MEASURES:
+    for key in keys or tuple(k for k in MEASURES if k not in BUDGET_KEYS):
         s = results["summary"].get(key)
-        scale = 100.0 if key == "objects" else 1.0
+        scale = 100.0 if key in PERCENT else 1.0
         s = s or {}
         cells.append({"key": key, "heading": HEADINGS[key], "mean": _scaled(s.get("mean"), scale),
                       "ci95": _scaled(s.get("ci95"), scale), "n": s.get("n")})
@@ -272,6 +283,7 @@ def write_run_report(out: Path, results: dict[str, Any], records: list[dict[str,
     episodes = _episode_rows(results, records)
     told = _told(records)
     data = {"maps": _house_maps(records, load), "instances": _house_instances(records, load),
+            "curve": results.get("area_curve"),
             "trajectories": {r["episode"]: {"scene": r["scene"], "points": _trajectory(r),
                                             "house": [int(i) for i, _ in (r.get("house") or {}).get("instances", [])],
                                             "seen": r.get("seen_instances"), "told": told.get(r["episode"])}
@@ -279,6 +291,7 @@ def write_run_report(out: Path, results: dict[str, Any], records: list[dict[str,
     html = _environment().get_template("report.html.j2").render(
         results=results, verified=verification(results),
         sha=(results.get("verification") or {}).get("submission_sha256"), summary=_summary_cells(results),
+        budgets=_summary_cells(results, BUDGET_KEYS), curve=results.get("area_curve"),
         motion=motion_line(records), speech=_speech_rows(results), house=_house_rows(results),
         provenance=provenance_lines([results]),
         captioner=(results.get("speech") or {}).get("captioner"), columns=EPISODE_COLUMNS, episodes=episodes,
@@ -305,7 +318,9 @@ def board_rows(results: list[dict[str, Any]], reports: Path, submissions: Path) 
             "name": r["name"], "stem": stem, "set": r["episode_set"]["name"], "track": r.get("track", "standard"),
             "agent": r["agent"]["spec"], "options": json.dumps(r["agent"].get("options") or {}, sort_keys=True),
             "episodes": r["episodes"], "verified": verification(r), "version": r.get("version", 1),
-            "area": s["area"],
+            "area": s["area"], "coverage": {k: _scaled((s.get("coverage") or {}).get(k)) for k in ("mean", "ci95")},
+            "budgets": [(s.get(f"area_{n}") or {}).get("mean") for n in (100, 250, 500)],
+            "curve": r.get("area_curve"),
             "objects": {"mean": _scaled(s["objects"]["mean"]), "ci95": _scaled(s["objects"]["ci95"])},
             "explore": explore, "surprisal": s["surprisal"],
             "captioner": ((r.get("speech") or {}).get("captioner") or {}).get("spec"),
@@ -348,8 +363,10 @@ def write_board_page(results_dir: Path, page: Path, submissions: Path) -> Path:
     rows = board_rows(results, page.parent / "reports", submissions)
     to_subs = Path(os.path.relpath(submissions, page.parent)).as_posix()
     explain = explain_rows(rows, results)
+    curves = {f"{r['name']}|{r['set']}|{r['track']}": r["curve"] for r in rows if r["curve"]}
     html = _environment().get_template("board.html.j2").render(
-        rows=rows, explain=explain, speaker=EXPLAIN_SPEAKER, sets=sorted({r["set"] for r in rows}),
+        rows=rows, explain=explain, curves=_script_json(curves), speaker=EXPLAIN_SPEAKER,
+        sets=sorted({r["set"] for r in rows}),
         tracks=sorted({r["track"] for r in rows} | ({"explain"} if explain else set())),
         submissions=to_subs, withdrawn=withdrawn(results_dir), csp=CSP_PLACEHOLDER)
     html = with_csp(html)

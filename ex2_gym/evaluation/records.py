@@ -21,13 +21,15 @@ read, as navigation-only records (no ``decisions``).
 Version 3 adds ``new_area``: the floor area first seen at each step, m² (``info["new_area"]``,
 4 decimals), which exploration surprisal weighs each step by. Version 1 and 2 records still
 read; they have no exploration-surprisal score.
-Version 4 adds what Table III (the house told about) needs: ``house``, what the episode can
-reach from its start (``rooms``: ``[id, type]`` of the rooms with a navigable cell reachable
-from it; ``instances``: ``[id, mpcat40 name]`` of the speaker-category instances in them), each
+Version 4 adds what Table III (the house told about) and the coverage ratio need: ``house``,
+what the episode can reach from its start (``reachable_area``: the m² of floor it can see by
+exploring, the floor regions that hold the start's navigable component, the coverage ratio's
+denominator; ``rooms``: ``[id, type]`` of the rooms with a navigable cell in it;
+``instances``: ``[id, mpcat40 name]`` of the speaker-category instances in them); each
 decision's ``room`` (the id of the room the agent stands in, or ``null``) and, for a captioned
-run, each decision's ``instances``: ``[id, mpcat40 name, fraction]`` of the speaker-category
-instances in the caption's view covering at least 0.1 % of it; and ``seen_instances``, the ids ``objects_seen``
-counts. Older records still read; they have no Table III.
+run, its ``instances``: ``[id, mpcat40 name, fraction]`` of the speaker-category instances in
+the caption's view covering at least 0.1 % of it; and ``seen_instances``, the ids
+``objects_seen`` counts. Older records still read; they have no Table III or coverage ratio.
 Records are written atomically, so a record on disk is complete or absent.
 """
 

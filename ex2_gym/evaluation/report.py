@@ -27,13 +27,14 @@ from typing import Any, Final
 
 import numpy as np
 
-from ex2_gym.metrics.navigation import episode_scores
+from ex2_gym.metrics.navigation import area_curve, episode_scores
 from ex2_gym.metrics.stats import Summary, mean_ci95
 from ex2_gym.schema import Document, NonEmptyStr, parse_json, validate
 
 RESULTS_FORMAT: Final[str] = "ex2-nav-results"
-RESULTS_VERSION: Final[int] = 3
-MEASURES: Final[tuple[str, ...]] = ("area", "objects", "explore_surprisal", "novel_surprisal", "surprisal")
+RESULTS_VERSION: Final[int] = 4
+MEASURES: Final[tuple[str, ...]] = ("area", "coverage", "objects", "explore_surprisal", "novel_surprisal", "surprisal",
+                                     "area_100", "area_250", "area_500", "coverage_100", "coverage_250", "coverage_500")
 #: The surprisal columns each results file correlates with area seen.
 SURPRISAL_COLUMNS: Final[tuple[str, ...]] = ("surprisal", "novel_surprisal", "explore_surprisal")
 #: The board's record of its withdrawn rows, in ``benchmark/`` (:func:`withdraw`).
@@ -59,6 +60,10 @@ def score_records(name: str, records: list[dict[str, Any]], track: str = "standa
     if any(p["explore_surprisal"] is None for p in per):
         for p in per:
             p["explore_surprisal"] = None
+    for key in ("coverage", "coverage_100", "coverage_250", "coverage_500"):  # all episodes or none
+        if any(p[key] is None for p in per):
+            for p in per:
+                p[key] = None
     summary = {k: mean_ci95(p[k] for p in per) for k in MEASURES}
     area = [p["area"] for p in per]
     first = records[0]
@@ -66,7 +71,8 @@ def score_records(name: str, records: list[dict[str, Any]], track: str = "standa
             "track": track, "episode_set": first["episode_set"], "reference": first["reference"],
             "steps": first["steps"], "episodes": len(records), "per_episode": per,
             "summary": {k: {"mean": v.mean, "ci95": v.ci95, "n": v.n} for k, v in summary.items()},
-            "spearman": {k: spearman([p[k] for p in per], area) for k in SURPRISAL_COLUMNS}}
+            "spearman": {k: spearman([p[k] for p in per], area) for k in SURPRISAL_COLUMNS},
+            "area_curve": area_curve(records)}
 
 
 def _cell(s: dict[str, Any] | None, scale: float = 1.0, digits: int = 2) -> str:
@@ -76,8 +82,9 @@ def _cell(s: dict[str, Any] | None, scale: float = 1.0, digits: int = 2) -> str:
     return f"{s['mean'] * scale:.{digits}f}{ci}"
 
 
-TABLE_HEAD: Final[str] = ("| agent | area seen (m²) ↑ | objects seen (%) ↑ | exploration surprisal ↑ | "
-                          "surprisal (paper's measure) | episodes | verified |\n|---|---|---|---|---|---|---|")
+TABLE_HEAD: Final[str] = ("| agent | area seen (m²) ↑ | coverage ratio (%) | area at 100 / 250 / 500 steps (m²) | "
+                          "objects seen (%) ↑ | exploration surprisal ↑ | surprisal (paper's measure) | episodes | "
+                          "verified |\n|---|---|---|---|---|---|---|---|---|")
 
 
 def verification(results: dict[str, Any]) -> str:
@@ -118,8 +125,9 @@ def table_row(results: dict[str, Any]) -> str:
     if results.get("version", 1) < RESULTS_VERSION:
         partial += f", scored v{results.get('version', 1)}"
     explore = s.get("explore_surprisal") if results.get("version", 1) >= 3 else None
-    return (f"| {results['name']} | {_cell(s['area'], digits=1)} | {_cell(s['objects'], 100.0, 1)} | "
-            f"{_cell(explore)} | {_cell(s['surprisal'])} | "
+    budgets = " / ".join(_cell(s.get(f"area_{n}"), digits=1).split(" ± ")[0] for n in (100, 250, 500))
+    return (f"| {results['name']} | {_cell(s['area'], digits=1)} | {_cell(s.get('coverage'), 100.0, 1)} | "
+            f"{budgets} | {_cell(s['objects'], 100.0, 1)} | {_cell(explore)} | {_cell(s['surprisal'])} | "
             f"{results['episodes']} ({results['episode_set']['name']}{partial}) | {verification(results)} |")
 
 
@@ -549,9 +557,13 @@ def write_leaderboard(results_dir: Path, path: Path) -> Path:
              "that shows nothing new earns nothing however new its pose; the paper's measure counts every "
              "step and is kept for comparison with the paper, although an agent that never moves wins it "
              "(docs/benchmark.md, \"What each column rewards\")." + (
-                 " Rows marked *scored v2* were scored before that column existed (results version 2, whose "
-                 "novel-view surprisal an agent circling in one spot games) and show – there: rerun them to "
-                 "compare." if any(r.get("version", 1) < RESULTS_VERSION for r in results) else "") + " Surprisal "
+                 " Rows marked *scored v3* were scored before results version 4 (the coverage ratio, area at "
+                 "100, 250 and 500 steps, the area curve and, for captioned rows, Table III) and show – there "
+                 "until their submission is replayed again (`REPLAY=ROW benchmark/make_board.sh`)."
+                 if any(r.get("version", 1) == 3 for r in results) else "") + (
+                 " Rows marked *scored v2* were scored before the exploration surprisal existed (results "
+                 "version 2, whose novel-view surprisal an agent circling in one spot games) and show – there: "
+                 "rerun them to compare." if any(r.get("version", 1) < 3 for r in results) else "") + " Surprisal "
              "is the reference model's (`" + (results[0]["reference"] if results else "") +
              "`), summed over windows of 20 steps and averaged; means ± 95 % confidence intervals over "
              "episodes. Control agents (spin, alternate, edge_jitter, bump, circle) stay on the board to show what "

@@ -159,8 +159,10 @@ def row_disagreement(row: dict[str, Any], doc: dict[str, Any], replayed: dict[st
     theirs = {p["episode"]: p for p in row["per_episode"]}
     for p in replayed["per_episode"]:
         q = theirs.get(p["episode"])
-        field = "episode" if q is None or set(q) != set(p) else \
-            next((k for k in p if not _same_score(k, p[k], q[k])), None)
+        # the row's scores, each (a row of an older results version lacks the newer columns, which
+        # only a whole replay reports, as fields only the replay has)
+        field = "episode" if q is None or not set(q) <= set(p) else \
+            next((k for k in q if not _same_score(k, p[k], q[k])), None)
         if field is not None:
             return (f"episode {p['episode']}: {field} {p.get(field)!r} from the replay, "
                     f"{None if q is None else q.get(field)!r} on the row")

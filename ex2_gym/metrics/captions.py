@@ -159,7 +159,7 @@ class EpisodeSpeech:
 
     episode: str
     captions: tuple[Caption, ...]
-    house: dict[str, list[list[Any]]] | None = None
+    house: dict[str, Any] | None = None
 
 
 @dataclass

@@ -49,7 +49,7 @@ from scipy.optimize import linear_sum_assignment
 from ex2_gym.metrics.captions import EpisodeSpeech
 from ex2_gym.metrics.language import WordVectors, extract_nouns
 from ex2_gym.metrics.stats import Summary, mean_ci95
-from ex2_gym.schema import Count, Document, NonEmptyStr, Positive, as_tuple
+from ex2_gym.schema import Count, Document, NonEmptyStr, NonNegative, Positive, as_tuple
 
 #: An instance is told about only when it covers more than this share of the caption's view.
 TOLD_FRACTION: Final[float] = 0.01
@@ -68,6 +68,7 @@ class House(Document):
 
     rooms: list[Annotated[tuple[Count, str], BeforeValidator(as_tuple)]]
     instances: list[Annotated[tuple[Positive, NonEmptyStr], BeforeValidator(as_tuple)]]
+    reachable_area: NonNegative | None = None  # m² of floor explorable from the start (the coverage ratio's)
 
 
 @dataclass(frozen=True)

@@ -130,7 +130,8 @@ def parse_speech_records(data: Any, source: str = "<records>") -> list[EpisodeSp
             raise RecordError(f"{source}: episode {ep.episode!r} appears twice; episode names must be unique")
         seen.add(ep.episode)
         house = None if ep.house is None else {"rooms": [list(r) for r in ep.house.rooms],
-                                                "instances": [list(i) for i in ep.house.instances]}
+                                                "instances": [list(i) for i in ep.house.instances]} | (
+            {} if ep.house.reachable_area is None else {"reachable_area": ep.house.reachable_area})
         out.append(EpisodeSpeech(ep.episode, tuple(
             Caption(c.step, c.text, c.category_fractions, None if c.instances is None else tuple(c.instances), c.room)
             for c in ep.captions), house))

@@ -194,6 +194,17 @@ class Scene:
         k = int(np.argmin((rows - int(row)) ** 2 + (cols - int(col)) ** 2))
         return labels == labels[rows[k], cols[k]]
 
+    def explorable_floor(self, x: float, y: float) -> np.ndarray:
+        """The floor an agent starting at (x, y) can see by exploring: the 4-connected regions
+        of visible floor (``interior`` and not ``occluder``, as the top-down map counts area
+        seen) that hold a cell of :meth:`reachable`."""
+        from scipy.ndimage import label
+
+        floor = self.navmap.interior & ~self.navmap.occluder
+        labels, _ = label(floor)
+        ids = np.unique(labels[self.reachable(x, y) & floor])
+        return np.isin(labels, ids[ids > 0])
+
     def room_at(self, x: float, y: float) -> Room | None:
         """The room whose footprint holds the point (x, y), the smallest where footprints
         overlap; ``None`` outside every room."""
