@@ -151,6 +151,9 @@ def parse_args(argv: list[str] | None = None) -> Args:
     problem = output_file_problem(Path(args.export), "--export") if args.export else None
     if problem:
         parser.error(problem)
+    if args.export and Path(args.export).suffix != ".pt":
+        parser.error(f"--export {args.export!r}: expected a NAME.pt file (its metadata goes beside it, in NAME.json), "
+                     f"e.g. --export {Path(args.export).with_suffix('.pt')}")
     if args.recipe not in RECIPES:
         parser.error(f"--recipe {args.recipe!r}: expected one of {', '.join(RECIPES)}")
     try:
@@ -204,7 +207,10 @@ def curiosity_config(args: Args):  # type: ignore[no-untyped-def]
         except ValueError:
             kind = "finite number" if isinstance(default, float) else type(default).__name__
             raise ValueError(f"--curiosity-options {pair!r}: {raw!r} is not a {kind}") from None
-    return CuriosityConfig(**values)
+    try:
+        return CuriosityConfig(**values)
+    except ValueError as exc:  # a value out of its range: the flag, the key, the value and what is allowed
+        raise ValueError(f"--curiosity-options: {str(exc).removeprefix('CuriosityConfig ')}") from None
 
 
 def make_env_fn(args: Args, rank: int):  # type: ignore[no-untyped-def]
@@ -572,12 +578,15 @@ def export_policy(model, args: Args, run: Path, path: Path, curiosity,  # type: 
     """Write the shipped checkpoint: the policy weights (a plain state dict, ``torch.save``) and
     their metadata, from which :class:`baselines.policy.PolicyAgent` rebuilds the network
     (``steps``: the steps it was trained for, when not the run's last checkpoint's)."""
+    import io
+
     import torch
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save({k: v.cpu() for k, v in model.policy.state_dict().items()}, tmp)  # loads on any machine
-    tmp.replace(path)
+    from ex2_gym.paths import write_atomic
+
+    buffer = io.BytesIO()
+    torch.save({k: v.cpu() for k, v in model.policy.state_dict().items()}, buffer)  # loads on any machine
+    write_atomic(path, buffer.getvalue())
     meta = _read_json(run / "run.json")
     config = None if curiosity is None else asdict(curiosity.config) | {"eta": float(curiosity.eta)}
     inputs = RECIPES[args.recipe]["policy_inputs"]
@@ -595,7 +604,7 @@ def export_policy(model, args: Args, run: Path, path: Path, curiosity,  # type: 
         "ppo": {k: getattr(args, k) for k in (
             "learning_rate", "n_steps", "n_epochs", "batch_size", "gamma", "ent_coef", "n_envs", "resolution")},
     }
-    path.with_suffix(".json").write_text(json.dumps(doc, indent=1) + "\n")
+    write_atomic(path.with_suffix(".json"), json.dumps(doc, indent=1) + "\n")
 
 
 def _resume(args: Args, run: Path, model, curiosity, venv) -> int:  # type: ignore[no-untyped-def]

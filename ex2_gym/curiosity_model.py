@@ -31,7 +31,10 @@ glue and lives in ``baselines.curiosity_reward``.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -61,6 +64,33 @@ class CuriosityConfig:
     # the n-th visit of the agent's 0.25 m cell in the episode (from its odometry, info["pose"]),
     # added to r_t − p_t on the raw scale. 0 disables it (the paper's agents).
     novelty_bonus: float = 0.0
+
+    def __post_init__(self) -> None:
+        problem = next((f"{key}={getattr(self, key)!r}: expected {allowed}" for key, (ok, allowed) in _RANGES.items()
+                        if not ok(getattr(self, key))), None)
+        if problem:
+            raise ValueError(f"CuriosityConfig {problem}")
+
+
+def _finite(v: object) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+#: What each CuriosityConfig field may be (Eq. 7 to 9): a check and its words.
+_RANGES: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "eta": (lambda v: _finite(v) and v > 0, "a surprisal scale η > 0 (Eq. 7)"),
+    "lam": (lambda v: _finite(v) and v > 0, "a policy-loss weight λ > 0 (Eq. 8)"),
+    "beta": (lambda v: _finite(v) and 0 <= v <= 1, "a loss weight β in [0, 1] (Eq. 8: (1 − β) L_I + β L_F)"),
+    "penalty": (lambda v: _finite(v) and v >= 0, "a penalty >= 0 (Eq. 9; 0 disables it)"),
+    "penalty_after": (lambda v: isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 1000,
+                      "a whole number of repeats from 1 to 1000 (Eq. 9; the paper's is 5)"),
+    "features_seed": (lambda v: isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**63,
+                      "a seed >= 0"),
+    "learning_rate": (lambda v: _finite(v) and 0 < v <= 1, "a step size in (0, 1]"),
+    "reward_norm": (lambda v: v in ("ema", "running"), "'ema' or 'running'"),
+    "reward_norm_decay": (lambda v: _finite(v) and 0 < v < 1, "a decay in (0, 1)"),
+    "novelty_bonus": (lambda v: _finite(v) and v >= 0, "a bonus >= 0 (0: the paper's agents)"),
+}
 
 
 class RandomFeatures(nn.Module):

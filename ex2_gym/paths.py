@@ -3,9 +3,27 @@ work, so that no output fails after others were written (every command's ``-o`` 
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
-__all__ = ["output_file_problem"]
+__all__ = ["output_file_problem", "write_atomic"]
+
+
+def write_atomic(path: Path, data: str | bytes) -> Path:
+    """Write ``path`` whole or not at all: into a temporary file of its own beside it (a fresh,
+    unique name, so no file of the user's is overwritten or removed), renamed over ``path``;
+    on failure only that temporary file is removed."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:100]}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data.encode("utf-8") if isinstance(data, str) else data)
+        os.replace(name, path)
+    except BaseException:
+        Path(name).unlink(missing_ok=True)
+        raise
+    return path
 
 
 def output_file_problem(path: Path, flag: str = "-o", folder_ok: bool = False) -> str | None:

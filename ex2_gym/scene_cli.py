@@ -201,10 +201,9 @@ def _episodes(args: argparse.Namespace, fail: Any) -> int:
     names = [n for s in args.scenes for n in resolve_scene_names(s, args.format)]
     doc = draw_scene_episodes(set_name, names, args.per_scene, args.seed, args.steps,
                               format=args.format, scene_options=_options(args), scene_root=args.scene_root)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_name(args.out.name + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
-    tmp.replace(args.out)
+    from ex2_gym.paths import write_atomic
+
+    write_atomic(args.out, json.dumps(doc, indent=1) + "\n")
     where = ""
     if doc.get("scene_paths") == "relative":
         from ex2_gym.evaluation.episodes import split_index

@@ -730,3 +730,25 @@ def test_ex2_captions_training_arguments_have_ranges(tmp_path, capsys, args, mes
     with pytest.raises(SystemExit) as stop:
         captions(["train", "--layers", "1", "--root", str(tmp_path / "root"), *args])
     assert stop.value.code == 2 and message in capsys.readouterr().err and not (tmp_path / "root").exists()
+
+
+def test_writers_never_remove_a_file_they_did_not_create(tmp_path):
+    """A set written with ``-o set.json`` goes through a temporary file of its own: the user's
+    ``set.json.tmp`` beside it is left as it was (issue 44), and no temporary file stays."""
+    from ex2_gym.paths import write_atomic
+    from ex2_gym.scene_cli import main as scene
+
+    mine = tmp_path / "set.json.tmp"
+    mine.write_text("the user's notes")
+    assert scene(["episodes", "test/00", "--per-scene", "1", "-o", str(tmp_path / "set.json")]) == 0
+    assert mine.read_text() == "the user's notes"
+    assert json.loads((tmp_path / "set.json").read_text())["episodes"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["set.json", "set.json.tmp"]
+
+
+    target = tmp_path / "keep.json"  # a write that fails half-way: the target is kept, the temporary file goes
+    target.write_text("old")
+    with pytest.raises(TypeError):
+        write_atomic(target, 3.5)  # type: ignore[arg-type]
+    assert target.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == [
+        "keep.json", "set.json", "set.json.tmp"]

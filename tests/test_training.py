@@ -127,6 +127,18 @@ def test_train_refuses_unknown_curiosity_options(capsys):
     with pytest.raises(SystemExit):
         parse_args(["--device", "tpu"])
     assert "--device 'tpu': expected auto, cpu, cuda or cuda:N" in capsys.readouterr().err
+    # values out of their range (issue 44): refused naming the key, the value and what is allowed
+    for option, allowed in (("beta=5", "in [0, 1]"), ("lam=-1", "λ > 0"), ("eta=-3", "η > 0"),
+                            ("penalty_after=-2", "from 1 to 1000"), ("penalty=-0.1", "penalty >= 0"),
+                            ("reward_norm=bogus", "'ema' or 'running'"), ("reward_norm_decay=1", "in (0, 1)")):
+        with pytest.raises(SystemExit):
+            parse_args(["--curiosity-options", option])
+        err = capsys.readouterr().err
+        assert f"--curiosity-options: {option.split('=')[0]}=" in err and allowed in err, option
+    # the exported weights and their metadata are two files: NAME.pt and NAME.json
+    with pytest.raises(SystemExit):
+        parse_args(["--export", "x.json"])
+    assert "expected a NAME.pt file" in capsys.readouterr().err
 
 
 def test_eval_every_scores_the_val_set_at_checkpoints_without_moving_the_training(tmp_path):

@@ -297,11 +297,9 @@ def write_run_report(out: Path, results: dict[str, Any], records: list[dict[str,
         captioner=(results.get("speech") or {}).get("captioner"), columns=EPISODE_COLUMNS, episodes=episodes,
         decisions=_decisions(records, load), data=_script_json(data), csp=CSP_PLACEHOLDER)
     html = with_csp(html)
-    path = out / "report.html"
-    tmp = path.with_name("report.html.tmp")
-    tmp.write_text(html, encoding="utf-8")
-    tmp.replace(path)
-    return path
+    from ex2_gym.paths import write_atomic
+
+    return write_atomic(out / "report.html", html)
 
 
 def board_rows(results: list[dict[str, Any]], reports: Path, submissions: Path) -> list[dict[str, Any]]:
@@ -370,10 +368,9 @@ def write_board_page(results_dir: Path, page: Path, submissions: Path) -> Path:
         tracks=sorted({r["track"] for r in rows} | ({"explain"} if explain else set())),
         submissions=to_subs, withdrawn=withdrawn(results_dir), csp=CSP_PLACEHOLDER)
     html = with_csp(html)
-    tmp = page.with_name(page.name + ".tmp")
-    tmp.write_text(html, encoding="utf-8")
-    tmp.replace(page)
-    return page
+    from ex2_gym.paths import write_atomic
+
+    return write_atomic(page, html)
 
 
 __all__ = ["board_rows", "explain_rows", "write_board_page", "write_run_report"]

@@ -649,10 +649,9 @@ def withdrawn(results_dir: Path) -> list[dict[str, str]]:
 
 
 def _write_withdrawn(results_dir: Path, rows: list[dict[str, str]]) -> None:
-    record = results_dir.parent / WITHDRAWN_FILE
-    tmp = record.with_name(record.name + ".tmp")
-    tmp.write_text(json.dumps(rows, indent=1, ensure_ascii=False) + "\n")
-    tmp.replace(record)
+    from ex2_gym.paths import write_atomic
+
+    write_atomic(results_dir.parent / WITHDRAWN_FILE, json.dumps(rows, indent=1, ensure_ascii=False) + "\n")
 
 
 def withdraw(checkout: Path, row: str, why: str, date: str) -> Path:
