@@ -450,3 +450,35 @@ def test_score_against_checks_every_field_of_a_whole_replay(runs, tmp_path, caps
     older = copy.deepcopy(row)
     del older["speech"]["columns"]["object>1"]["house_f1"]
     assert "only the replay has it" in document_difference(row, older)
+
+
+def test_the_committed_board_is_generated_from_its_results(tmp_path):
+    """``leaderboard.md`` and ``docs/board/index.html`` are what the board code writes from
+    ``benchmark/results/`` (issue 43): a hand-edited cell of either fails here. And each results
+    file's summary is the aggregate of its own per-episode scores."""
+    import shutil
+    from pathlib import Path
+
+    from ex2_gym.evaluation.html import write_board_page
+    from ex2_gym.evaluation.report import MEASURES, write_leaderboard
+    from ex2_gym.metrics.stats import mean_ci95
+
+    root = Path(__file__).resolve().parents[1]
+    checkout = tmp_path / "checkout"
+    shutil.copytree(root / "benchmark" / "results", checkout / "benchmark" / "results")
+    shutil.copy(root / "benchmark" / "withdrawn.json", checkout / "benchmark" / "withdrawn.json")
+    shutil.copytree(root / "benchmark" / "submissions", checkout / "benchmark" / "submissions")
+    shutil.copytree(root / "docs" / "board" / "reports", checkout / "docs" / "board" / "reports")
+    board = write_leaderboard(checkout / "benchmark" / "results", checkout / "leaderboard.md").read_text()
+    assert board == (root / "leaderboard.md").read_text(), "leaderboard.md differs from its results: regenerate it"
+    page = write_board_page(checkout / "benchmark" / "results", checkout / "docs" / "board" / "index.html",
+                            checkout / "benchmark" / "submissions")
+    assert page.read_text() == (root / "docs" / "board" / "index.html").read_text(), \
+        "docs/board/index.html differs from its results: regenerate it"
+    for f in sorted((root / "benchmark" / "results").glob("*.json")):
+        doc = json.loads(f.read_text())
+        for key, cell in doc["summary"].items():
+            if key in MEASURES:
+                again = mean_ci95(p.get(key) for p in doc["per_episode"])
+                assert (again.mean, again.ci95, again.n) == pytest.approx(
+                    (cell["mean"], cell["ci95"], cell["n"]), rel=1e-12), (f.name, key)
