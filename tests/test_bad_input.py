@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import re
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -102,6 +105,31 @@ def test_an_agent_that_never_returns_ends_the_run_with_a_message(tmp_path, monke
     err = capsys.readouterr().err
     assert stop.value.code == 2 and "Traceback" not in err
     assert "agent 'stuck_agent''s act() at step 2 of test/00#00 did not return within 1 s (--step-timeout)" in err
+
+
+@pytest.mark.parametrize("where, plugin, said", [
+    ("import", "import time\ntime.sleep(600)\n", "loading agent 'hung' (its import and make_agent)"),
+    ("factory", "import time\n\ndef make_agent():\n    time.sleep(600)\n",
+     "loading agent 'hung' (its import and make_agent)"),
+    ("reset", "import time\n\nclass A:\n    def reset(self, seed):\n        time.sleep(600)\n"
+              "    def act(self, observation, info):\n        return 0\n\ndef make_agent():\n    return A()\n",
+     "agent 'hung''s reset() of test/00#00"),
+    ("reset_batch", "import time\n\nclass A:\n    def reset_batch(self, seeds):\n        time.sleep(600)\n"
+                    "    def act_batch(self, observations, infos):\n        return [0] * len(observations)\n"
+                    "    def reset(self, seed):\n        pass\n"
+                    "    def act(self, observation, info):\n        return 0\n\n"
+                    "def make_agent():\n    return A()\n", "agent 'hung''s reset_batch() of test/00#00"),
+])
+def test_step_timeout_covers_the_import_the_factory_and_reset(tmp_path, where, plugin, said):
+    """``--step-timeout`` limits every call into a plugin, not only ``act`` (issue 44): an agent
+    that hangs at import, in its factory or in ``reset()`` ends the run with a message."""
+    (tmp_path / "hung.py").write_text(plugin)
+    res = subprocess.run([sys.executable, "-m", "ex2_gym.evaluation.cli", "--agent", "hung", "--split", "mini",
+                          "--episodes", "1", "--step-timeout", "2", "--out", str(tmp_path / "run")],
+                         capture_output=True, text=True, cwd=tmp_path, timeout=300,
+                         env=os.environ | {"PYTHONPATH": str(tmp_path)})
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert said in res.stderr and "did not return within 2 s (--step-timeout)" in res.stderr, res.stderr
 
 
 def test_a_run_stopped_and_continued_mid_step_goes_on_but_a_stuck_step_still_times_out():

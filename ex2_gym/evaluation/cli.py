@@ -190,6 +190,8 @@ def _run(args: argparse.Namespace) -> int:
     from ex2_gym.evaluation.records import EpisodeRecordError, read_run_records, split_recorded
 
     _check_counts(args)
+    from ex2_gym.evaluation.run import StepAlarm, StepTimeoutError
+
     try:
         from ex2_gym.device import resolve_device
 
@@ -197,15 +199,18 @@ def _run(args: argparse.Namespace) -> int:
         options = parse_options(args.agent_option)
         cap_options = parse_options(args.captioner_option, "--captioner-option")
         captioner = None
-        if args.captioner:
-            from ex2_gym.captioning import load_captioner
+        with StepAlarm(args.step_timeout) as alarm:  # importing a plugin and its factory have the limit too
+            if args.captioner:
+                from ex2_gym.captioning import load_captioner
 
-            captioner = load_captioner(args.captioner, default_device=device, **cap_options)  # fail early
-        doc, episodes = load_episode_set(args.split)
-        scene_root = scene_root_of(doc, episodes, args.scene_root)
-        agent = load_agent(args.agent, default_device=device, **options)  # fail early, before any worker starts
+                with alarm.limit(f"loading captioner {args.captioner!r} (its import and make_captioner)"):
+                    captioner = load_captioner(args.captioner, default_device=device, **cap_options)  # fail early
+            doc, episodes = load_episode_set(args.split)
+            scene_root = scene_root_of(doc, episodes, args.scene_root)
+            with alarm.limit(f"loading agent {args.agent!r} (its import and make_agent)"):
+                agent = load_agent(args.agent, default_device=device, **options)  # fail early, before any worker
         track = "privileged" if is_privileged(agent) else "standard"
-    except (ValueError, EpisodeSetError, AgentLoadError) as exc:
+    except (ValueError, EpisodeSetError, AgentLoadError, StepTimeoutError) as exc:
         raise UsageError(str(exc)) from None
     if args.speaker_period > doc["steps"]:
         raise UsageError(f"--speaker-period {args.speaker_period}: the speaker would never decide in the set's "

@@ -256,11 +256,14 @@ def _start_worker(spec: RunSpec, built: tuple[Any, Any] | None = None) -> None:
     if built is not None:
         agent, captioner = built
     else:
-        agent, captioner = load_agent(spec.agent, default_device=spec.device, **spec.agent_options), None
-        if spec.captioner:
-            from ex2_gym.captioning import load_captioner
+        with StepAlarm(spec.step_timeout) as alarm:
+            with alarm.limit(f"loading agent {spec.agent!r} (its import and make_agent)"):
+                agent, captioner = load_agent(spec.agent, default_device=spec.device, **spec.agent_options), None
+            if spec.captioner:
+                from ex2_gym.captioning import load_captioner
 
-            captioner = load_captioner(spec.captioner, default_device=spec.device, **spec.captioner_options)
+                with alarm.limit(f"loading captioner {spec.captioner!r} (its import and make_captioner)"):
+                    captioner = load_captioner(spec.captioner, default_device=spec.device, **spec.captioner_options)
     _worker["agents"] = [agent]  # more copies are made when a batch needs them (per-episode agents)
     _worker["captioner"] = captioner
 
@@ -455,21 +458,25 @@ def run_batch(episodes: list[Episode], out: Path | None) -> list[dict[str, Any]]
     replay = spec.replay
     batched = replay is None and is_batched(agents[0])
     if replay is None and not batched:
-        while len(agents) < len(episodes):
-            agents.append(load_agent(spec.agent, default_device=spec.device, **spec.agent_options))
+        with StepAlarm(spec.step_timeout) as alarm:
+            while len(agents) < len(episodes):
+                with alarm.limit(f"agent {spec.agent!r}'s make_agent (a copy for each episode of the batch)"):
+                    agents.append(load_agent(spec.agent, default_device=spec.device, **spec.agent_options))
     envs: list[Any] = _worker["envs"]
     while len(envs) < len(episodes):
         envs.append(_env())
     privileged = replay is None and is_privileged(agents[0])
     eps = [_Episode(e, env, spec) for e, env in zip(episodes, envs)]
-    if batched:
-        agents[0].reset_batch([e.seed for e in episodes])
-    elif replay is None:
-        for agent, episode in zip(agents, episodes):
-            agent.reset(episode.seed)
     ids = ", ".join(e.id for e in episodes)
     captioner = _worker["captioner"]
     with StepAlarm(0 if replay is not None else spec.step_timeout) as alarm:  # a replay calls no agent
+        if batched:
+            with alarm.limit(f"agent {spec.agent!r}'s reset_batch() of {ids}"):
+                agents[0].reset_batch([e.seed for e in episodes])
+        elif replay is None:
+            for agent, episode in zip(agents, episodes):
+                with alarm.limit(f"agent {spec.agent!r}'s reset() of {episode.id}"):
+                    agent.reset(episode.seed)
         for t in range(spec.steps):
             _report(ids, t)
             with alarm.limit(f"agent {spec.agent!r}'s act() at step {t} of {ids}"):
