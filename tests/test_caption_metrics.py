@@ -233,3 +233,17 @@ def test_all_object_categories_option(vec):
     assert score_episodes([ep], vectors=vec)[0].coverage["cov>1%"] == pytest.approx(1.0)
     wide = score_episodes([ep], CaptionScoring.all_objects(), vectors=vec)[0]
     assert wide.coverage["cov>1%"] < 1.0
+
+
+def test_precision_coverage_and_f1_of_one_caption_by_hand():
+    """"a chair, a sofa and a lamp" with a chair alone in view (and a sofa at 0.5 %, under 1 %):
+    the assignment gives I = 1 (chair to chair), so Cov>1% = I / #c* = 1 / 1, P>1% = I / #n = 1 / 3,
+    F1 = 2 (1/3)(1) / (1/3 + 1) = 1/2; at 10 % nothing is in view: no coverage, P = 0."""
+    from ex2_gym.metrics.captions import Caption, EpisodeSpeech, score_episodes
+
+    speech = EpisodeSpeech("e", (Caption(20, "a chair, a sofa and a lamp", {"chair": 0.05, "sofa": 0.005}),))
+    (s,) = score_episodes([speech])
+    assert s.nouns == [["chair", "lamp", "sofa"]]
+    assert s.coverage["cov>1%"] == pytest.approx(1.0) and s.precision["p>1%"] == pytest.approx(1 / 3)
+    assert s.f1["f1>1%"] == pytest.approx(0.5)
+    assert s.coverage["cov>10%"] is None and s.precision["p>10%"] == 0.0 and s.skipped["cov>10%"] == 1

@@ -234,7 +234,10 @@ def test_runs_compare_episode_by_episode(tmp_path, capsys):
 
     run, base = results("a", [10.0, 12.0, 14.0, 9.0]), results("b", [8.0, 12.0, 11.0, 9.5])
     d = paired_difference(run, base, "area")
-    assert d["mean"] == pytest.approx(1.125) and d["n"] == 4 and d["wins"] == 2 and d["ci95"] > 0
+    # by hand: differences 2, 0, 3, -0.5; mean 1.125; squared deviations 0.765625 + 1.265625 +
+    # 3.515625 + 2.640625 = 8.1875; sd = sqrt(8.1875 / 3); half-width t(0.975, 3) sd / sqrt(4)
+    assert d["mean"] == pytest.approx(1.125) and d["n"] == 4 and d["wins"] == 2
+    assert d["ci95"] == pytest.approx(3.182446305 * math.sqrt(8.1875 / 3) / 2)
     assert paired_difference(run, base, "objects") is None  # no object counts in these houses
     assert paired_difference(run, results("old", [1, 2, 3, 4], version=2), "explore_surprisal") is None
     with pytest.raises(CompareError, match="differ in 'episode_set'"):
@@ -299,3 +302,16 @@ def test_the_explorable_floor_holds_what_the_agent_sees(tmp_path):
     p = results["per_episode"][0]
     assert p["coverage"] == pytest.approx(p["area"] / rec["house"]["reachable_area"])
     assert results["version"] == 4 and len(results["area_curve"]["steps"]) == 20
+
+
+def test_spearman_by_hand():
+    """Ranks of y = 5, 6, 7, 8, 7 are 1, 2, 3.5, 5, 3.5 (ties share their mean rank); against
+    x's 1..5 the rank correlation is 8 / sqrt(10 * 9.5). Undefined pairs are left out, and under
+    three pairs there is none."""
+    from ex2_gym.evaluation.report import spearman
+
+    assert spearman([1, 2, 3, 4, 5], [5, 6, 7, 8, 7]) == pytest.approx(8 / math.sqrt(95))
+    assert spearman([1, 2, None, 4, 5, 6], [5, 6, 1, 8, 7, None]) == pytest.approx(
+        spearman([1, 2, 4, 5], [5, 6, 8, 7]))
+    assert spearman([1, 2], [2, 1]) is None and spearman([1, 1, 1], [1, 2, 3]) is None
+

@@ -158,3 +158,12 @@ def test_a_damaged_or_deep_dataset_file_is_one_line(tmp_path):
     path.write_bytes(gzip.compress(b"[" * 100_000 + b"]" * 100_000))
     with pytest.raises(DatasetError, match="nested too deeply"):
         load(path)
+
+
+def test_a_reference_list_names_each_of_its_objects():
+    """The reference check reads every object of a list, the one before a comma too (the
+    first object of "a chair, a sofa and a bed" was never checked: issue 43)."""
+    from baselines.captioners.house_captions import mentioned_kinds
+
+    kinds = mentioned_kinds("A chair, a sofa and a bed.")
+    assert len(kinds) == 3 and "chair" in kinds[0] and kinds[1] == {"sofa"} and kinds[2] == {"bed"}

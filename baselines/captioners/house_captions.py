@@ -281,9 +281,12 @@ def vocabulary_of_kinds() -> dict[str, set[str]]:
 
 
 def mentioned_kinds(caption: str) -> list[set[str]]:
-    """The object words of a caption (longest match first), each as the kinds it may name."""
+    """The object words of a caption (longest match first), each as the kinds it may name;
+    punctuation is no part of a word ("a chair, a sofa and a bed." names three objects)."""
+    import re
+
     vocab = vocabulary_of_kinds()
-    words = caption.split()
+    words = re.findall(r"[a-z0-9]+(?:[-'][a-z0-9]+)*", caption.lower())
     found, i = [], 0
     while i < len(words):
         for size in (3, 2, 1):
