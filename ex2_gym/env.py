@@ -62,7 +62,10 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
 
     - ``scene`` (``str``): scene name, e.g. ``"test/07"``;
     - ``step`` (``int``): steps taken in this episode;
-    - ``pose`` (``float32 (3,)``): ``x, y`` in metres and ``yaw`` in radians, Z up;
+    - ``pose`` (``float32 (3,)``): ``x, y`` in metres and ``yaw`` in radians, Z up; with
+      ``noise``, the agent's dead-reckoned estimate, which drifts (``ex2_gym.sim.noise``);
+    - ``true_pose`` (``float32 (3,)``): the true pose, for the scorers (agents never see it);
+    - ``noise`` (``str``): the noise preset, ``"none"`` or ``"locobot"``;
     - ``collision`` (``bool``): the last move hit an obstacle;
     - ``area_seen`` (``float``): floor area seen so far, m² (``ex2_gym.sim.topdown``);
     - ``new_area`` (``float``): area first seen at this step, m²;
@@ -94,6 +97,10 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
     - ``agent``: an :class:`~ex2_gym.sim.AgentConfig` (step, turn, body radius, heights).
     - ``max_visible``: ``K`` above, default 32.
     - ``speaker_categories``: the categories counted by O (default the paper's 15).
+    - ``noise``: ``None`` (or ``"none"``) or ``"locobot"``: actuation noise (PyRobot's LoCoBot
+      model), depth noise and a drifting pose estimate, seeded from the reset seed
+      (``ex2_gym.sim.noise``). The semantic views, the info dict's counts and the scores stay
+      noise-free: they are the bench's ground truth.
 
     ## Version History
     - v0: initial release.
@@ -115,7 +122,11 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         speaker_categories: Sequence[str] = SPEAKER_CATEGORIES,
         format: str | None = None,
         scene_options: dict[str, Any] | None = None,
+        noise: str | None = None,
     ) -> None:
+        from ex2_gym.sim.noise import preset
+
+        self.noise = preset(noise)  # raises naming the presets
         names = _scene_arg(scene)
         from ex2_gym.scenes.loaders import LoadOptions
 
@@ -176,6 +187,8 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         self._steps = 0
         self._collision = False
         self._new_area = 0.0
+        self._noise_rng: np.random.Generator | None = None
+        self._odometry: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     # -- Gymnasium API --------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -210,6 +223,10 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         self._new_area = self.sim.reset(pose)
         self._steps = 0
         self._collision = False
+        from ex2_gym.sim.noise import episode_rng
+
+        self._noise_rng = episode_rng(seed, self.np_random) if not self.noise.off else None
+        self._odometry = self.sim.pose  # dead reckoning from the start, which the agent is told
         return self._observe()
 
     def step(self, action: int) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
@@ -220,7 +237,10 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
                 f"action {action!r} is not in Discrete(3): use 0 (move_forward), 1 (turn_left) "
                 "or 2 (turn_right)"
             )
-        self._collision, self._new_area = self.sim.step(int(action))
+        if self._noise_rng is None:
+            self._collision, self._new_area = self.sim.step(int(action))
+        else:
+            self._noisy_step(int(action))
         self._steps += 1
         obs, info = self._observe()
         reward = float(self._new_area) if self.reward_type == "coverage" else 0.0
@@ -243,6 +263,25 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         self._sims = {k: v for k, v in self._sims.items() if v is self.sim}
 
     # -- helpers --------------------------------------------------------------------------
+    def _noisy_step(self, action: int) -> None:
+        """One step of the noisy setting (``ex2_gym.sim.noise``): the actuation error moves the
+        body, and the odometry integrates the true displacement as measured with its error."""
+        assert self.sim is not None and self._noise_rng is not None
+        rng, forward = self._noise_rng, action == Action.MOVE_FORWARD
+        turn = 0.0 if forward else (self.agent.turn_angle if action == Action.TURN_LEFT else -self.agent.turn_angle)
+        error = self.noise.motion_error(rng, forward, self.agent.forward_step, turn)
+        x0, y0, yaw0 = self.sim.pose
+        self._collision, self._new_area = self.sim.step(action, error)
+        x1, y1, yaw1 = self.sim.pose
+        c, s = math.cos(yaw0), math.sin(yaw0)  # the true displacement in the frame the step began in
+        along, across = (x1 - x0) * c + (y1 - y0) * s, -(x1 - x0) * s + (y1 - y0) * c
+        e_along, e_across, e_yaw = self.noise.odometry_error(rng, forward)
+        along, across, dyaw = along + e_along, across + e_across, math.remainder(yaw1 - yaw0, 2 * math.pi) + e_yaw
+        ox, oy, oyaw = self._odometry
+        c, s = math.cos(oyaw), math.sin(oyaw)
+        self._odometry = (ox + along * c - across * s, oy + along * s + across * c,
+                          math.remainder(oyaw + dyaw, 2 * math.pi))
+
     def _simulator(self, name: str) -> Simulator:
         if name not in self._sims:
             self._sims[name] = Simulator(load_scene(name, self.scene_format, self.scene_options),
@@ -253,8 +292,9 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         assert self.sim is not None
         frame = self.sim.render()
         self._frame = frame
-        views = {"rgb": frame.rgb, "depth": frame.depth, "semantic": frame.category,
-                 "instance": frame.instance}
+        depth = frame.depth if self._noise_rng is None or "depth" not in self.sensors else \
+            self.noise.noisy_depth(self._noise_rng, frame.depth)
+        views = {"rgb": frame.rgb, "depth": depth, "semantic": frame.category, "instance": frame.instance}
         obs = {key: views[key] for key in self.sensors}
         inst_cat = self.sim.instance_category
         counts = frame.instance_counts.copy()  # the renderer's histogram of frame.instance
@@ -274,7 +314,9 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         info = {
             "scene": self.sim.scene.name,
             "step": self._steps,
-            "pose": np.array([x, y, yaw], dtype=np.float32),
+            "pose": np.array(self._odometry if self._noise_rng is not None else (x, y, yaw), dtype=np.float32),
+            "true_pose": np.array([x, y, yaw], dtype=np.float32),
+            "noise": self.noise.name,
             "collision": bool(self._collision),
             "area_seen": self.sim.topdown.seen_area,
             "new_area": float(self._new_area),

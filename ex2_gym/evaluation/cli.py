@@ -101,6 +101,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--step-timeout", type=float, default=60.0, metavar="SECONDS",
                         help="end the run when one call of the agent's act (or the captioner's describe) takes "
                              "longer (default 60; 0: no limit)")
+    parser.add_argument("--noise", choices=("none", "locobot"), default="none",
+                        help="the noisy setting (ex2_gym.sim.noise): actuation, depth and pose noise of the "
+                             "LoCoBot preset, seeded from each episode; its rows are the board's noisy track")
     parser.add_argument("--out", type=Path, default=None, help="run folder")
     parser.add_argument("--name", default=None, help="row name in tables (default from the agent)")
     parser.add_argument("--leaderboard", action="store_true", help=argparse.SUPPRESS)  # moved: benchmark/publish.py
@@ -129,6 +132,29 @@ def _check_counts(args: argparse.Namespace) -> None:
                          "e.g. --name my-agent")
 
 
+def _run_meta(args: argparse.Namespace, spec: Any, options: dict[str, Any], cap_options: dict[str, Any]
+              ) -> dict[str, Any]:
+    """What a run folder's ``run.json`` records of the run (a resume must match it)."""
+    meta = {"agent": args.agent, "agent_options": options, "episode_set": spec.episode_set,
+            "steps": spec.steps, "resolution": spec.resolution}
+    if args.captioner:
+        meta |= {"captioner": args.captioner, "captioner_options": cap_options}
+    if args.speaker_period != 20:
+        meta["speaker_period"] = args.speaker_period
+    if args.noise != "none":
+        meta["noise"] = args.noise
+    return meta
+
+
+def _track(privileged: bool, noise: str) -> str:
+    """The board track of a run: ``standard`` or ``privileged``, ``-noisy`` under a noise preset
+    (``noisy`` for a standard agent), so that noisy rows are never ranked against noise-free ones."""
+    base = "privileged" if privileged else "standard"
+    if noise == "none":
+        return base
+    return "noisy" if base == "standard" else f"{base}-noisy"
+
+
 def _row_name(args: argparse.Namespace, options: dict[str, Any], track: str) -> str:
     """``--name``, or one derived from the agent, its options, the track and the captioner."""
     from ex2_gym.plugins import spec_name
@@ -137,8 +163,10 @@ def _row_name(args: argparse.Namespace, options: dict[str, Any], track: str) -> 
         return str(args.name)
     derived = spec_name(args.agent) + "".join(f"-{v}" for v in options.values())
     name = re.sub(r"[^A-Za-z0-9._+-]", "_", derived).lstrip(".")
-    if track == "privileged":
+    if track.startswith("privileged"):
         name += "-privileged"
+    if track.endswith("noisy"):
+        name += "-noisy"
     if args.captioner:
         name += "+" + spec_name(args.captioner)
     return name
@@ -209,7 +237,7 @@ def _run(args: argparse.Namespace) -> int:
             scene_root = scene_root_of(doc, episodes, args.scene_root)
             with alarm.limit(f"loading agent {args.agent!r} (its import and make_agent)"):
                 agent = load_agent(args.agent, default_device=device, **options)  # fail early, before any worker
-        track = "privileged" if is_privileged(agent) else "standard"
+        track = _track(is_privileged(agent), args.noise)
     except (ValueError, EpisodeSetError, AgentLoadError, StepTimeoutError) as exc:
         raise UsageError(str(exc)) from None
     if args.speaker_period > doc["steps"]:
@@ -231,19 +259,14 @@ def _run(args: argparse.Namespace) -> int:
     spec = RunSpec(args.agent, options, {"name": doc["name"], "checksum": doc["checksum"]}, doc["steps"],
                    scene_format=doc.get("scene_format"), scene_options=doc.get("scene_options") or {},
                    captioner=args.captioner, captioner_options=cap_options, speaker_period=args.speaker_period,
-                   scene_root=scene_root, device=device, step_timeout=args.step_timeout)
-    run_meta = {"agent": args.agent, "agent_options": options, "episode_set": spec.episode_set,
-                "steps": spec.steps, "resolution": spec.resolution}
-    if args.captioner:
-        run_meta |= {"captioner": args.captioner, "captioner_options": cap_options}
-    if args.speaker_period != 20:
-        run_meta["speaker_period"] = args.speaker_period
-    _check_run_folder(out, run_meta)
+                   scene_root=scene_root, device=device, step_timeout=args.step_timeout, noise=args.noise)
+    _check_run_folder(out, _run_meta(args, spec, options, cap_options))
     captioner_of = {"spec": args.captioner, "options": cap_options} if args.captioner else None
     try:
         done, todo = split_recorded(out, episodes, {"steps": spec.steps, "episode_set": spec.episode_set,
                                                    "agent": {"spec": args.agent, "options": options},
-                                                   "captioner": captioner_of, "speaker_period": spec.speaker_period})
+                                                   "captioner": captioner_of, "speaker_period": spec.speaker_period,
+                                                   "noise": args.noise})
     except EpisodeRecordError as exc:
         raise UsageError(str(exc)) from None
     if done:

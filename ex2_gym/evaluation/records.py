@@ -123,6 +123,7 @@ class EpisodeRecord(Document):
     new_area: list[Annotated[float, Field(ge=0, lt=MAX_NEW_AREA, allow_inf_nan=False)]] | None = None
     house: House | None = None
     seen_instances: list[Positive] | None = None  # version 4: the instances objects_seen counts
+    noise: Literal["locobot"] | None = None  # the noise preset the episode ran under (absent: none)
 
     @model_validator(mode="after")
     def _consistent(self) -> EpisodeRecord:
@@ -232,6 +233,8 @@ def matches_episode(doc: dict[str, Any], episode: Any, spec: dict[str, Any]) -> 
         theirs = None if cap is None else {"spec": cap.get("spec"), "options": cap.get("options")}
         if theirs != spec["captioner"]:
             return f"its captioner is {theirs!r}, this run has {spec['captioner']!r}"
+    if doc.get("noise", "none") != spec.get("noise", "none"):
+        return f"its noise is {doc.get('noise', 'none')!r}, this run has {spec.get('noise', 'none')!r}"
     if "speaker_period" in spec and doc.get("version", 1) >= 2 and doc.get("speaker_period") != spec["speaker_period"]:
         return f"its speaker_period is {doc.get('speaker_period')!r}, this run has {spec['speaker_period']!r}"
     return None

@@ -72,7 +72,7 @@ def score_records(name: str, records: list[dict[str, Any]], track: str = "standa
             "steps": first["steps"], "episodes": len(records), "per_episode": per,
             "summary": {k: {"mean": v.mean, "ci95": v.ci95, "n": v.n} for k, v in summary.items()},
             "spearman": {k: spearman([p[k] for p in per], area) for k in SURPRISAL_COLUMNS},
-            "area_curve": area_curve(records)}
+            "area_curve": area_curve(records)} | ({"noise": first["noise"]} if first.get("noise") else {})
 
 
 def _cell(s: dict[str, Any] | None, scale: float = 1.0, digits: int = 2) -> str:
@@ -571,7 +571,11 @@ def write_leaderboard(results_dir: Path, path: Path) -> Path:
     for (name, track), rs in sorted(groups.items(), key=lambda g: (g[0][0], g[0][1] != "standard", g[0][1])):
         title = f"## Navigation, episode set `{name}` ({rs[0]['steps']} steps per episode)"
         if track != "standard":
-            title += f", {track} track (agents given the full info dict)"
+            what = {"privileged": "agents given the full info dict",
+                    "noisy": "the LoCoBot actuation, depth and pose noise of ex2_gym.sim.noise, never ranked "
+                             "against noise-free rows",
+                    "privileged-noisy": "the full info dict, under the LoCoBot noise"}.get(track, track)
+            title += f", {track} track ({what})"
         nav_only = {(r["agent"]["spec"], json.dumps(r["agent"]["options"], sort_keys=True))
                     for r in rs if not r.get("speech")}
         nav = [r for r in rs if not r.get("speech") or (r["agent"]["spec"], json.dumps(

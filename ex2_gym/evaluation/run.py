@@ -68,6 +68,7 @@ class RunSpec:
     replay: Replay | None = None  # replay a submission instead of running the agent
     device: str = "cpu"  # where the networks run (ex2_gym.device); not recorded: records are the same
     step_timeout: float = 60.0  # seconds an agent's act (or a captioner's describe) call may take; 0: none
+    noise: str = "none"  # the env's noise preset (ex2_gym.sim.noise); a record says which, when not "none"
 
     def scene_location(self, scene: str) -> str:
         """Where an episode's ``scene`` loads from (``scene_root`` joined, for relative names)."""
@@ -275,7 +276,8 @@ def _env():  # type: ignore[no-untyped-def]
 
     spec: RunSpec = _worker["spec"]
     return gym.make("ExploreExplain-v0", scene="test/00", width=spec.resolution, height=spec.resolution,
-                    max_episode_steps=None, format=spec.scene_format, scene_options=spec.scene_options).unwrapped
+                    max_episode_steps=None, format=spec.scene_format, scene_options=spec.scene_options,
+                    noise=None if spec.noise == "none" else spec.noise).unwrapped
 
 
 def is_batched(agent: object) -> bool:
@@ -323,14 +325,14 @@ class _Episode:
         self.obs, _, _, _, self.info = self.env.step(a)
         self.look()
         self.actions.append(a)
-        self.poses.append([round(float(v), 3) for v in self.info["pose"]])
+        self.poses.append([round(float(v), 3) for v in self.info["true_pose"]])  # the agent's may drift
         self.collisions += bool(self.info["collision"])
         self.new_area.append(round(float(self.info["new_area"]), 4))
         self.frames.append(self.stack.step(self.obs))
         if (t + 1) % 50 == 0 or t + 1 == steps:
             self.area.append(round(self.info["area_seen"], 4))
         if (t + 1) % spec.speaker_period == 0:
-            room = self.env.sim.scene.room_at(*self.info["pose"][:2])
+            room = self.env.sim.scene.room_at(*self.info["true_pose"][:2])
             self.decisions.append({"step": t + 1, "objects": int(self.info["num_speaker_objects"]),
                                    "depth": round(float(self.info["mean_depth"]), 5),
                                    "room": None if room is None else room.id})
@@ -429,6 +431,8 @@ def _record(e: _Episode, spec: RunSpec, reference: str) -> dict[str, Any]:
         "seen_instances": sorted(e.seen & e.house_objects),
         "speaker_period": spec.speaker_period, "decisions": e.decisions, "house": e.house,
     }
+    if spec.noise != "none":
+        doc["noise"] = spec.noise
     if replay is not None and replay.captioner is not None:
         doc["captioner"] = replay.captioner
     elif _worker["captioner"] is not None:

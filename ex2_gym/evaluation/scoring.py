@@ -47,7 +47,7 @@ class RunResults(Document):
     """What ``ex2-bench submit`` reads of a run's ``results.json``: the row's name and track."""
 
     name: str | None = None
-    track: Literal["standard", "privileged"] = "standard"
+    track: Literal["standard", "privileged", "noisy", "privileged-noisy"] = "standard"
 
 
 def _run_results(path: Path) -> RunResults:
@@ -358,7 +358,7 @@ def _score(args: argparse.Namespace) -> int:
     spec = RunSpec(agent["spec"], agent["options"], {"name": set_doc["name"], "checksum": set_doc["checksum"]},
                    set_doc["steps"], scene_format=set_doc.get("scene_format"),
                    scene_options=set_doc.get("scene_options") or {}, speaker_period=doc["speaker_period"],
-                   scene_root=root, replay=replay, device=device)
+                   scene_root=root, replay=replay, device=device, noise=doc.get("noise") or "none")
     out = args.out or Path("bench-runs") / f"score-{name}-{set_doc['name']}"
     problem = output_folder_problem(out)
     if problem:

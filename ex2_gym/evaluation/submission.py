@@ -97,7 +97,8 @@ def pack(records: list[dict[str, Any]], set_doc: dict[str, Any], set_episodes: l
                       "options": first["agent"]["options"], "track": track},
             "episode_set": {"name": set_doc["name"], "checksum": set_doc["checksum"]}, "steps": first["steps"],
             "partial": len(episodes) < len(set_episodes), "speaker_period": first.get("speaker_period", 20),
-            "captioner": first.get("captioner"), "episodes": episodes}
+            "captioner": first.get("captioner"), "episodes": episodes} | (
+                {"noise": first["noise"]} if first.get("noise") else {})
 
 
 def content_sha256(doc: dict[str, Any]) -> str:
@@ -152,7 +153,7 @@ class SubmittedAgent(Document):
     spec: Text
     options: dict[str, Any]
     description: Text = ""
-    track: Literal["standard", "privileged"]
+    track: Literal["standard", "privileged", "noisy", "privileged-noisy"]
 
     @field_validator("name")
     @classmethod
@@ -222,6 +223,7 @@ class Submission(Document):
     partial: bool = False
     speaker_period: Positive
     captioner: SubmittedCaptioner | None = None
+    noise: Literal["locobot"] | None = None  # the noise preset the run used (ex2_gym.sim.noise); absent: none
     episodes: Annotated[list[SubmittedEpisode], Field(min_length=1)]
 
 

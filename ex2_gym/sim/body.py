@@ -77,20 +77,32 @@ class Body:
         rc = self._cell(x, y)
         return rc is not None and bool(self._ok[rc])
 
-    def step(self, x: float, y: float, yaw: float, action: int) -> tuple[float, float, float, bool]:
-        """Apply an action; return the new pose and whether the body collided."""
+    def step(self, x: float, y: float, yaw: float, action: int,
+             error: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> tuple[float, float, float, bool]:
+        """Apply an action; return the new pose and whether the body collided. ``error``: the
+        actuation error (metres along and across the heading, radians of heading) that
+        :class:`ex2_gym.sim.noise.NoiseModel` draws; the body slides along obstacles on the
+        noisy displacement as on a noise-free one."""
+        along, across, heading = error
+        if action in (Action.TURN_LEFT, Action.TURN_RIGHT):
+            turn = self.config.turn_angle if action == Action.TURN_LEFT else -self.config.turn_angle
+            collided = False
+            if along or across:
+                x, y, collided = self._slide(x, y, yaw, along, across)
+            return x, y, _wrap(yaw + turn + heading), collided
+        x, y, collided = self._slide(x, y, yaw, self.config.forward_step + along, across)
+        return x, y, _wrap(yaw + heading) if heading else yaw, collided
+
+    def _slide(self, x: float, y: float, yaw: float, along: float, across: float) -> tuple[float, float, bool]:
+        """Move by ``along`` and ``across`` the heading ``yaw``, in sub-steps of half a cell."""
         from ex2_gym.sim.kernels import slide_forward
 
-        if action == Action.TURN_LEFT:
-            return x, y, _wrap(yaw + self.config.turn_angle), False
-        if action == Action.TURN_RIGHT:
-            return x, y, _wrap(yaw - self.config.turn_angle), False
-        dist = self.config.forward_step
-        n_sub = max(1, int(math.ceil(dist / (0.5 * self.navmap.cell))))
-        dx, dy = math.cos(yaw) * dist / n_sub, math.sin(yaw) * dist / n_sub
-        x, y, collided = slide_forward(x, y, dx, dy, n_sub, self._ok, self._grad, self._ox, self._oy,
-                                       self._inv_cell)
-        return x, y, yaw, bool(collided)
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = along * c - across * s, along * s + across * c
+        n_sub = max(1, int(math.ceil(math.hypot(along, across) / (0.5 * self.navmap.cell))))
+        x, y, collided = slide_forward(x, y, dx / n_sub, dy / n_sub, n_sub, self._ok, self._grad, self._ox,
+                                       self._oy, self._inv_cell)
+        return x, y, bool(collided)
 
 
 def _wrap(a: float) -> float:

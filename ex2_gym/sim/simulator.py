@@ -81,9 +81,10 @@ class Simulator:
         self.topdown.reset()
         return self.topdown.observe(self.x, self.y, self.yaw)
 
-    def step(self, action: int) -> tuple[bool, float]:
-        """Apply an action; return (collided, newly seen area in m²)."""
-        self.x, self.y, self.yaw, collided = self.body.step(self.x, self.y, self.yaw, action)
+    def step(self, action: int, error: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> tuple[bool, float]:
+        """Apply an action (with an actuation ``error``: :meth:`Body.step`); return (collided,
+        newly seen area in m²)."""
+        self.x, self.y, self.yaw, collided = self.body.step(self.x, self.y, self.yaw, action, error)
         return collided, self.topdown.observe(self.x, self.y, self.yaw)
 
     @property
