@@ -771,6 +771,9 @@ def test_writers_never_remove_a_file_they_did_not_create(tmp_path):
     assert scene(["episodes", "test/00", "--per-scene", "1", "-o", str(tmp_path / "set.json")]) == 0
     assert mine.read_text() == "the user's notes"
     assert json.loads((tmp_path / "set.json").read_text())["episodes"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "set.json").stat().st_mode & 0o777 == 0o666 & ~umask  # as a plain write makes it
     assert sorted(p.name for p in tmp_path.iterdir()) == ["set.json", "set.json.tmp"]
 
 
