@@ -105,6 +105,9 @@ class PolicyAgent:
         self._resolution = resolution
         #: observations per network call (padded): actions depend on it in the last float bits,
         #: so the bench keeps :data:`CHUNK`; a lone episode may use 1 and run 8x less network.
+        if chunk is not None and (isinstance(chunk, bool) or not float(chunk).is_integer()):
+            raise CheckpointError(f"chunk={chunk!r}: expected a whole number of observations per network call "
+                                  f"(default {CHUNK}), not a fraction")
         self.chunk = CHUNK if chunk is None else int(chunk)
         if self.chunk < 1:
             raise CheckpointError(f"chunk={chunk!r}: expected a positive number of observations per network call")

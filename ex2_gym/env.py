@@ -15,6 +15,8 @@ from ex2_gym.sim import MAX_DEPTH, Action, AgentConfig, CameraConfig, Simulator
 from ex2_gym.taxonomy import NUM_CATEGORIES, PALETTE, SPEAKER_CATEGORIES, speaker_category_indices
 
 SENSORS: Final[tuple[str, ...]] = ("rgb", "depth", "semantic", "instance")
+#: The most visible instances the info dict lists (``max_visible``).
+MAX_VISIBLE: Final[int] = 4096
 REWARDS: Final[tuple[str | None, ...]] = (None, "coverage")
 _PALETTE = np.asarray(PALETTE, dtype=np.uint8)
 
@@ -128,7 +130,11 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
 
         self.noise = preset(noise)  # raises naming the presets
         names = _scene_arg(scene)
-        from ex2_gym.scenes.loaders import LoadOptions
+        from ex2_gym.scenes.loaders import FORMATS, LoadOptions
+
+        if format is not None and format not in FORMATS:  # before any scene loads, whatever the scene names
+            raise ValueError(f"format={format!r}: expected None (detected from the files) or one of "
+                             f"{', '.join(FORMATS)}")
 
         LoadOptions(**(scene_options or {}))  # raises on unknown options before any scene loads
         self.scene_format = format
@@ -137,8 +143,8 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
         for key, value in (("width", width), ("height", height)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 8 <= value <= 2048:
                 raise ValueError(f"{key}={value!r}: expected an integer number of pixels in 8..2048")
-        if isinstance(hfov, bool) or not isinstance(hfov, (int, float)) or not math.isfinite(hfov) \
-                or not 0 < hfov < 180:
+        if isinstance(hfov, (bool, np.bool_)) or not isinstance(hfov, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(hfov) or not 0 < hfov < 180:
             raise ValueError(f"hfov={hfov!r}: expected a horizontal field of view in degrees, 0 < hfov < 180")
         if isinstance(sensors, str):
             raise ValueError(f"sensors={sensors!r}: expected a sequence of names such as ('rgb', 'depth'), "
@@ -158,9 +164,11 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
             raise ValueError(f"reward={reward!r}: expected one of {REWARDS}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r}: expected None or 'rgb_array'")
-        if isinstance(max_visible, bool) or not isinstance(max_visible, (int, np.integer)) or max_visible < 1:
-            raise ValueError(f"max_visible={max_visible!r}: expected a positive integer")
-        self.camera = CameraConfig(int(width), int(height), math.radians(hfov))
+        if isinstance(max_visible, bool) or not isinstance(max_visible, (int, np.integer)) or \
+                not 1 <= max_visible <= MAX_VISIBLE:
+            raise ValueError(f"max_visible={max_visible!r}: expected a whole number of instances from 1 to "
+                             f"{MAX_VISIBLE} (the info dict holds that many of the largest visible; default 32)")
+        self.camera = CameraConfig(int(width), int(height), math.radians(float(hfov)))
         if agent is not None and not isinstance(agent, AgentConfig):
             raise TypeError(f"agent={agent!r:.60}: expected an ex2_gym.sim.AgentConfig, e.g. "
                             "agent=AgentConfig(forward_step=0.25, body_radius=0.18)")
@@ -213,6 +221,8 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
             if isinstance(raw, (str, bytes)) or not hasattr(raw, "__len__") or len(raw) != 3:
                 raise ValueError(f"start_pose={raw!r}: expected finite (x, y, yaw), m and rad")
             try:
+                if any(isinstance(v, (bool, np.bool_, str, bytes)) for v in raw):
+                    raise TypeError
                 pose = tuple(float(v) for v in raw)
             except (TypeError, ValueError):
                 raise ValueError(f"start_pose={raw!r}: expected finite (x, y, yaw), m and rad") from None

@@ -37,10 +37,18 @@ def _load(spec: str, args: argparse.Namespace) -> tuple[Scene, dict[str, Any]]:
     from ex2_gym.scenes import _is_path, load_scene
     from ex2_gym.scenes.loaders import LoadOptions, LoadReport, load_dataset_scene
 
+    options = LoadOptions(**_options(args))  # checked whatever the scene, so no flag is ignored silently
     if spec.endswith(".ex2scene") or not _is_path(spec):
+        given = sorted(k for k in _options(args))
+        if given or args.format:
+            flags = ", ".join(f"--{k.replace('_', '-')}" for k in given + (["format"] if args.format else []))
+            verb = "is" if len(given) + bool(args.format) == 1 else "are"
+            raise ValueError(f"{flags}: {verb} for dataset scenes; {spec!r} is "
+                             f"{'an .ex2scene file' if spec.endswith('.ex2scene') else 'a procedural house'}, "
+                             "which has none: leave them out")
         scene = load_scene(spec)
         return scene, LoadReport(scene.source, files=[spec]).to_json()
-    scene, report = load_dataset_scene(spec, args.format, LoadOptions(**_options(args)))
+    scene, report = load_dataset_scene(spec, args.format, options)
     return scene, report.to_json()
 
 

@@ -345,7 +345,8 @@ def test_a_scene_too_large_for_a_navigable_map_is_refused_before_allocating(tmp_
     ("[1, 2]", "holds a JSON array, not a run's results"),
     ('{"name": "x"', "not valid JSON"),
     ('{"name": 5}', "field 'name' is 5; expected a string"),
-    ('{"name": "x", "track": "gold"}', "field 'track' is 'gold'; expected 'standard' or 'privileged'"),
+    ('{"name": "x", "track": "gold"}',
+     "field 'track' is 'gold'; expected 'standard', 'privileged', 'noisy' or 'privileged-noisy'"),
 ])
 def test_submit_names_a_corrupt_results_file(tmp_path, one_record, capsys, content, message):
     from ex2_gym.evaluation.cli import main as bench
@@ -783,3 +784,43 @@ def test_writers_never_remove_a_file_they_did_not_create(tmp_path):
         write_atomic(target, 3.5)  # type: ignore[arg-type]
     assert target.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == [
         "keep.json", "set.json", "set.json.tmp"]
+
+
+def test_wrong_values_are_refused_not_truncated_or_ignored(tmp_path):
+    """Issue 44's silently wrong cases: each is refused with a message naming the argument."""
+    import gymnasium as gym
+    import numpy as np
+
+    import ex2_gym  # noqa: F401
+    from baselines.ex2 import make_agent
+    from baselines.policy import CheckpointError
+    from ex2_gym.evaluation.compare import main as compare
+    from ex2_gym.scene_cli import main as scene
+
+    for kwargs, said in ((dict(format="bogus"), "format='bogus'"), (dict(max_visible=10**8), "max_visible=")):
+        with pytest.raises(ValueError, match=said):
+            gym.make("ExploreExplain-v0", **kwargs)
+    gym.make("ExploreExplain-v0", hfov=np.float32(90))  # a numpy number is a number
+    env = gym.make("ExploreExplain-v0")
+    with pytest.raises(ValueError, match="start_pose"):
+        env.reset(seed=0, options={"start_pose": (1.0, 2.0, True)})
+    with pytest.raises(CheckpointError, match=r"chunk=2\.7: expected a whole number"):
+        make_agent(chunk=2.7)
+    assert scene(["info", "test/00", "--floor-z", "nan"]) == 2
+    assert scene(["info", "test/00", "--floor-z", "0.1"]) == 2  # a procedural house has no floor to override
+    row = json.loads((Path(__file__).resolve().parents[1] / "benchmark" / "results" / "random-test-216.json")
+                     .read_text())
+    bad = copy.deepcopy(row)
+    bad["per_episode"][0]["area"] = float("nan")
+    (tmp_path / "nan.json").write_text(json.dumps(bad))
+    (tmp_path / "row.json").write_text(json.dumps(row))
+    with pytest.raises(SystemExit) as stop:
+        compare([str(tmp_path / "nan.json"), "--against", str(tmp_path / "row.json")])
+    assert stop.value.code == 2
+    for edit in (lambda d: d.__setitem__("per_episode", [1, 2]), lambda d: d.pop("name"),
+                 lambda d: d.__setitem__("version", "3")):
+        bad = copy.deepcopy(row)
+        edit(bad)
+        (tmp_path / "bad.json").write_text(json.dumps(bad))
+        with pytest.raises(SystemExit):
+            compare([str(tmp_path / "bad.json"), "--against", str(tmp_path / "row.json")])

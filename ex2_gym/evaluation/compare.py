@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any, Final
@@ -84,6 +85,19 @@ def _read(path: str) -> dict[str, Any]:
     if not isinstance(doc, dict) or doc.get("format") != RESULTS_FORMAT or not isinstance(doc.get("per_episode"), list):
         raise CompareError(f"{path}: not an {RESULTS_FORMAT!r} file with 'per_episode'; pass a results.json of "
                            "ex2-bench or a file of benchmark/results/")
+    fix = "; pass a results.json that ex2-bench wrote, or a file of benchmark/results/"
+    if not isinstance(doc.get("name"), str) or isinstance(doc.get("version"), bool) or \
+            not isinstance(doc.get("version"), int):
+        raise CompareError(f"{path}: field 'name' must be a string and 'version' an integer (they are "
+                           f"{doc.get('name')!r:.40} and {doc.get('version')!r:.40}){fix}")
+    for k, p in enumerate(doc["per_episode"]):
+        if not isinstance(p, dict) or not isinstance(p.get("episode"), str):
+            raise CompareError(f"{path}: per_episode[{k}] is {p!r:.60}, not an episode's scores{fix}")
+        bad = next((m for m, _, _ in COMPARED if m in p and p[m] is not None and (
+            isinstance(p[m], bool) or not isinstance(p[m], (int, float)) or not math.isfinite(p[m]))), None)
+        if bad is not None:
+            raise CompareError(f"{path}: per_episode[{k}].{bad} is {p[bad]!r:.40}; expected a finite number "
+                               f"or null{fix}")
     return doc
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,6 +58,10 @@ class LoadOptions:
     def __post_init__(self) -> None:
         if self.up not in (None, "y", "z"):
             raise ValueError(f"up={self.up!r}: expected 'y' or 'z'")
+        if self.floor_z is not None and (isinstance(self.floor_z, bool) or not isinstance(self.floor_z, (int, float))
+                                         or not math.isfinite(self.floor_z) or abs(self.floor_z) > 1e4):
+            raise ValueError(f"floor_z={self.floor_z!r}: expected a finite floor height in metres (within 10 km of "
+                             "the origin), or leave it out to detect the floor")
 
 
 def _split_index(spec: str) -> tuple[Path, int | None]:
