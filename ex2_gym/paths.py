@@ -45,6 +45,39 @@ def output_file_problem(path: Path, flag: str = "-o", folder_ok: bool = False) -
         if too_long is not None:
             return (f"{shown}: the name {too_long[:40]!r}... is {len(too_long)} characters, over the 255 a file "
                     "name may have")
+        problem = _write_problem(path if path.is_dir() else parent or Path("."), path if path.is_file() else None)
+        if problem:
+            return f"{shown}: cannot write there ({problem}); pass a path you can write to"
     except OSError as exc:
         return f"{shown}: cannot write there ({exc.strerror})"
+    return None
+
+
+#: Bytes a write check writes (and removes) where an output goes, so that a full disk shows too.
+PROBE_BYTES = 64 * 1024
+
+
+def _write_problem(folder: Path, existing: Path | None) -> str | None:
+    """Why nothing can be written in ``folder`` (or over ``existing``), or None: a file of its
+    own is created there, written, synced and removed; the existing file is opened to append
+    (nothing written), which an immutable or read-only file refuses."""
+    import errno
+
+    reasons = {errno.EROFS: "a read-only file system", errno.ENOSPC: "no space left on the device",
+               errno.EDQUOT: "the disk quota is used up", errno.EACCES: "permission denied",
+               errno.EPERM: "not permitted: the folder or file is immutable, or not yours"}
+    try:
+        if existing is not None:
+            with existing.open("ab"):
+                pass
+        fd, name = tempfile.mkstemp(dir=folder, prefix=".ex2-write-check-")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(b"\0" * PROBE_BYTES)
+                f.flush()
+                os.fsync(f.fileno())
+        finally:
+            Path(name).unlink(missing_ok=True)
+    except OSError as exc:
+        return reasons.get(exc.errno or 0, exc.strerror or str(exc))
     return None

@@ -824,3 +824,34 @@ def test_wrong_values_are_refused_not_truncated_or_ignored(tmp_path):
         (tmp_path / "bad.json").write_text(json.dumps(bad))
         with pytest.raises(SystemExit):
             compare([str(tmp_path / "bad.json"), "--against", str(tmp_path / "row.json")])
+
+
+def test_output_paths_that_cannot_be_written_are_named_before_any_work(tmp_path, capsys):
+    """An immutable folder (or file) where an output goes is found before any work, in one line
+    naming the path and the reason (issue 44): written to with a real write, since permissions
+    alone do not stop root."""
+    import shutil
+
+    if not shutil.which("chattr") or subprocess.run(["chattr", "+i", str(tmp_path)], capture_output=True).returncode:
+        pytest.skip("no chattr +i on this file system (needs root and ext4 or the like)")
+    subprocess.run(["chattr", "-i", str(tmp_path)], check=True)
+    from baselines.train import parse_args
+    from ex2_gym.paths import output_file_problem
+
+    locked, file = tmp_path / "locked", tmp_path / "results.json"
+    locked.mkdir()
+    file.write_text("{}")
+    for path in (locked, file):
+        subprocess.run(["chattr", "+i", str(path)], check=True)
+    try:
+        assert "cannot write there (not permitted: the folder or file is immutable" in \
+            output_file_problem(locked / "out.json")
+        assert "immutable" in output_file_problem(file)
+        with pytest.raises(SystemExit):
+            parse_args(["--export", str(locked / "x.pt")])
+        err = capsys.readouterr().err
+        assert f"--export '{locked / 'x.pt'}': cannot write there" in err and "Traceback" not in err
+        assert output_file_problem(tmp_path / "free.json") is None and not list(tmp_path.glob(".ex2-write-check*"))
+    finally:
+        for path in (locked, file):
+            subprocess.run(["chattr", "-i", str(path)], check=True)
