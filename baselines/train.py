@@ -40,6 +40,7 @@ import numpy as np
 
 from baselines.policy import CHECKPOINT_FORMAT, CHECKPOINT_VERSION
 from baselines.stopping import TrainingStopped, stop_requests
+from ex2_gym.interrupts import one_line_interrupt
 from ex2_gym.schema import Count, Document, NonNegative, parse_json, validate
 
 
@@ -737,6 +738,8 @@ def pack_main(argv: list[str]) -> int:
     return 0
 
 
+@one_line_interrupt("ex2-train", "stopped at once, without saving: the run's last checkpoint is kept, and the "
+                    "same command resumes from it")
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["pack"]:

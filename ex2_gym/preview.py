@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ex2_gym.interrupts import MAX_EPISODE_STEPS, one_line_interrupt
 from ex2_gym.scenes import Scene, SceneFileError, load_scene
 from ex2_gym.sim import CameraConfig, Simulator
 from ex2_gym.taxonomy import CONTEXTUAL_CATEGORIES, MPCAT40, PALETTE
@@ -156,6 +157,7 @@ def write_preview(scene: Scene, out: Path, size: int = 256, steps: int = 0, seed
     return out
 
 
+@one_line_interrupt("ex2-preview", "nothing was written")
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="ex2-preview", description=__doc__)
     parser.add_argument("scene", help="a procedural house (e.g. test/07) or an .ex2scene file")
@@ -165,8 +167,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="run an episode of this many random actions first (0: best view)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the episode's start and actions")
     args = parser.parse_args(argv)
-    if args.steps < 0 or not 16 <= args.size <= 2048:
-        parser.error("--steps must be >= 0 and --size within 16..2048")
+    if not 0 <= args.steps <= MAX_EPISODE_STEPS or not 16 <= args.size <= 2048:
+        parser.error(f"--steps must be 0 to {MAX_EPISODE_STEPS:,} and --size within 16..2048")
     from ex2_gym.paths import output_file_problem
 
     problem = output_file_problem(args.out, folder_ok=True)

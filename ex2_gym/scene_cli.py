@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ex2_gym.interrupts import one_line_interrupt
 from ex2_gym.paths import output_file_problem
 from ex2_gym.scenes.scene import Scene, SceneFileError
 
@@ -127,6 +128,7 @@ def _print_info(d: dict[str, Any]) -> None:
         print(f"  note        {note}")
 
 
+@one_line_interrupt("ex2-scene", "nothing was written (an output goes in place whole, or not at all)")
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="ex2-scene", description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
@@ -188,10 +190,12 @@ def main(argv: list[str] | None = None) -> int:
 
 def _episodes(args: argparse.Namespace, fail: Any) -> int:
     from ex2_gym.evaluation.episodes import draw_scene_episodes
+    from ex2_gym.interrupts import MAX_EPISODE_STEPS, MAX_EPISODES_PER_SCENE
     from ex2_gym.scenes import resolve_scene_names
 
-    if args.per_scene < 1 or args.steps < 1:
-        return fail("--per-scene and --steps must be at least 1")
+    if not 1 <= args.per_scene <= MAX_EPISODES_PER_SCENE or not 1 <= args.steps <= MAX_EPISODE_STEPS:
+        return fail(f"--per-scene {args.per_scene!s:.20} and --steps {args.steps!s:.20}: expected 1 to "
+                    f"{MAX_EPISODES_PER_SCENE:,} episodes per scene and 1 to {MAX_EPISODE_STEPS:,} steps an episode")
     problem = output_file_problem(args.out)
     if problem:
         return fail(problem)

@@ -855,3 +855,29 @@ def test_output_paths_that_cannot_be_written_are_named_before_any_work(tmp_path,
     finally:
         for path in (locked, file):
             subprocess.run(["chattr", "-i", str(path)], check=True)
+
+
+def test_ctrl_c_is_one_line_and_endless_sizes_are_refused(tmp_path):
+    """Ctrl-C in ex2-scene (drawing a large set) ends with one line and exit 130, nothing half
+    written; sizes that would run for ever are refused with their limits (issue 44)."""
+    import signal
+    import time
+
+    from ex2_gym.scene_cli import main as scene
+
+    out = tmp_path / "set.json"
+    proc = subprocess.Popen([sys.executable, "-m", "ex2_gym.scene_cli", "episodes", "test", "--per-scene", "10000",
+                             "-o", str(out)], stderr=subprocess.PIPE, text=True)
+    time.sleep(4)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        pytest.skip("the set was drawn before the interrupt came")
+    assert proc.returncode == 130 and "Traceback" not in err and err.strip().count("\n") == 0, err
+    assert "ex2-scene: interrupted; nothing was written" in err and not out.exists()
+    assert scene(["episodes", "test/00", "--per-scene", "1000000000", "-o", str(out)]) == 2
+    doc = json.loads((Path(__file__).resolve().parents[1] / "ex2_gym" / "evaluation" / "sets" / "mini.json")
+                     .read_text())
+    doc["steps"] = 10**30
+    with pytest.raises(EpisodeSetError, match="field 'steps'"):
+        check_episode_set(doc, "huge.json")

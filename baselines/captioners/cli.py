@@ -20,6 +20,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from ex2_gym.interrupts import one_line_interrupt
+
 
 def _check_output(parser: argparse.ArgumentParser, path: Path) -> None:
     """Exit with the problem (status 2) when ``-o path`` cannot be written, before any work."""
@@ -47,6 +49,8 @@ def _pack(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     return 0
 
 
+@one_line_interrupt("ex2-captions", "a training keeps its last checkpoint and resumes from it with the same "
+                    "command; an evaluation or export wrote nothing")
 def main(argv: list[str] | None = None) -> int:
     from baselines.captioners.dataset import DEFAULT_PATH, DatasetError, build, load, write
 

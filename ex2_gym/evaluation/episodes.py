@@ -41,6 +41,7 @@ from typing import Annotated, Any, Final, Literal
 import numpy as np
 from pydantic import Field, field_validator
 
+from ex2_gym.interrupts import MAX_EPISODE_STEPS
 from ex2_gym.schema import Document, Finite, NonEmptyStr, Positive, parse_json, validate
 
 EPISODE_SET_FORMAT: Final[str] = "ex2-episode-set"
@@ -282,7 +283,8 @@ class EpisodeSetDocument(Document):
     format: Literal["ex2-episode-set"]
     version: Literal[1, 2]
     name: str
-    steps: Positive  # steps per episode (the standard sets use 1000)
+    #: steps per episode (the standard sets use 1000); at most MAX_EPISODE_STEPS, so that a typo cannot run forever
+    steps: Annotated[Positive, Field(le=MAX_EPISODE_STEPS)]
     episodes: Annotated[list[SetEpisode], Field(min_length=1)]
     checksum: str
     seed: int | None = None  # what the starts were drawn from

@@ -7,6 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ex2_gym.interrupts import one_line_interrupt
 from ex2_gym.metrics.captions import CaptionScoring, coverage_key, score_episodes, summarise
 from ex2_gym.metrics.house import TABLE_THREE, has_house, score_houses, summarise_houses
 from ex2_gym.metrics.speech_records import RecordError, load_speech_records, scores_document, write_json
@@ -30,6 +31,7 @@ def _cell(s: Summary, scale: float = 100.0) -> str:
     return f"{s.mean * scale:.1f}" + (f" ± {s.ci95 * scale:.1f}" if s.ci95 is not None else "")
 
 
+@one_line_interrupt("ex2-score-captions", "nothing was written")
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="ex2-score-captions", description=__doc__)
     parser.add_argument("records", type=Path, help="speech records JSON (ex2-speech-records v1 or v2)")
