@@ -95,8 +95,7 @@ def test_between_the_phases_the_state_is_the_weights_alone_and_resumes(trained, 
         return real(*a, **k)
 
     monkeypatch.setattr(training, "evaluate", stop_after_cross_entropy)
-    with pytest.raises(KeyboardInterrupt):
-        captions(["train", *args, *small])
+    assert captions(["train", *args, *small]) == 130  # Ctrl-C: one line, the checkpoint kept
     state = torch.load(fresh / "captioner-L1" / "checkpoint.pt", weights_only=True)
     assert state["epoch"] == 1 and state["pos"] == 0 and state["optimizer"] is None
     monkeypatch.setattr(training, "evaluate", real)
