@@ -307,6 +307,13 @@ def prepare(out: Path, seed: int, env: dict[str, str]) -> dict[str, Path]:
     plugins = base / "plugins"
     plugins.mkdir(exist_ok=True)
     (plugins / "sweep_agents.py").write_text(AGENTS)
+    hang = ("import time\n\nclass A:\n    def reset(self, seed):\n        {reset}\n"
+            "    def act(self, o, i):\n        return 0\n")
+    (plugins / "sweep_import_hangs.py").write_text("import time\ntime.sleep(10**6)\n")
+    (plugins / "sweep_factory_hangs.py").write_text(hang.format(reset="pass") + "\ndef make_agent():\n"
+                                                    "    time.sleep(10**6)\n")
+    (plugins / "sweep_reset_hangs.py").write_text(hang.format(reset="time.sleep(10**6)") + "\ndef make_agent():\n"
+                                                  "    return A()\n")
     return {"set": set_path, "run": run, "sub": sub, "speech": speech_path, "plugins": plugins}
 
 
@@ -382,6 +389,7 @@ def cases(base: dict[str, Path], work: Path, rng: random.Random, per_format: int
         yield Case("checkpoint", f"captioner pack of a {what}", ["ex2-captions", "pack", str(path), "-o",
                                                                  str(fresh(".pt"))], [path])
     yield from argument_cases(base, fresh, rng)
+    yield from round_three_cases(base, fresh)
     yield from fault_cases(base, fresh)
 
 
@@ -441,6 +449,44 @@ def argument_cases(base: dict[str, Path], fresh: Callable[[str], Path], rng: ran
                                                                    str(fresh(""))])
     yield Case("argument", "--backend ray at an address where nothing listens",
                [*bench, "--backend", "ray", "--ray-address", "127.0.0.1:9", "--out", str(fresh(""))], timeout=180)
+
+
+def round_three_cases(base: dict[str, Path], fresh: Callable[[str], Path]) -> Iterator[Case]:
+    """Issue 44's classes: values out of range, names that are paths, sizes that never end, and
+    plugins that hang before their first act()."""
+    s = str(base["set"])
+    train = ["ex2-train", "--steps", "64", "--n-envs", "1", "--n-steps", "32", "--batch-size", "32"]
+    for option in ("beta=5", "lam=-1", "eta=-3", "penalty_after=-2", "reward_norm=bogus", "novelty_bonus=-1"):
+        yield Case("round 3", f"ex2-train --curiosity-options {option}",
+                   [*train, "--curiosity-options", option, "--out", str(fresh(""))])
+    yield Case("round 3", "ex2-train --export x.json (the metadata would go over the weights)",
+               [*train, "--export", str(fresh(".json")), "--out", str(fresh(""))])
+    yield Case("round 3", "--agent-option chunk=2.7", ["ex2-bench", "--agent", "baselines.ex2", "--agent-option",
+                                                       "chunk=2.7", "--split", s, "--episodes", "1",
+                                                       "--out", str(fresh(""))])
+    yield Case("round 3", "ex2-scene info --floor-z nan", ["ex2-scene", "info", "val/00", "--floor-z", "nan"])
+    yield Case("round 3", "ex2-scene episodes --per-scene 1000000000",
+               ["ex2-scene", "episodes", "val/00", "--per-scene", "1000000000", "-o", str(fresh(".json"))],
+               timeout=60)
+    doc = json.loads(base["set"].read_text())
+    doc["steps"] = 10**30
+    huge = fresh(".json")
+    huge.write_text(json.dumps(doc))
+    yield Case("round 3", "a set of 10**30 steps an episode", ["ex2-bench", "--agent", "baselines.random", "--split",
+                                                               str(huge), "--out", str(fresh(""))], [huge], timeout=60)
+    checkout = fresh("")
+    (checkout / "benchmark" / "results").mkdir(parents=True)
+    (checkout / "leaderboard.md").write_text("board\n")
+    keep = checkout / "benchmark" / "withdrawn.json"
+    keep.write_text("[]\n")
+    for row in ("../withdrawn", "../../leaderboard", "/etc/passwd"):
+        yield Case("round 3", f"publish.py --withdraw {row!r}",
+                   [sys.executable, "benchmark/publish.py", "--withdraw", row, "--why", "x", "--checkout",
+                    str(checkout)], [keep, checkout / "leaderboard.md"])
+    for factory in ("import_hangs", "factory_hangs", "reset_hangs"):
+        yield Case("round 3", f"an agent whose {factory.replace('_', ' ')} (--step-timeout 5)",
+                   ["ex2-bench", "--agent", f"sweep_{factory}", "--split", s, "--episodes", "1", "--step-timeout", "5",
+                    "--out", str(fresh(""))], timeout=120)
 
 
 def fault_cases(base: dict[str, Path], fresh: Callable[[str], Path]) -> Iterator[Case]:
