@@ -24,6 +24,7 @@ from ex2_gym.evaluation.episodes import Episode
 from ex2_gym.evaluation.records import RECORD_FORMAT, RECORD_VERSION, record_path, write_record
 
 MIN_OBJECT_FRACTION = 0.01
+RESOLUTION = 84  # the navigation agents' camera (they see 84x84 after preprocessing)
 #: The smallest share of a caption's view at which a speaker-category instance is recorded in its
 #: decision's ``instances`` (Table III counts those above 1 %; smaller ones are kept for other thresholds).
 MIN_RECORDED_FRACTION = 0.001
@@ -33,15 +34,14 @@ def house_of(scene: Any, start: Any, speaker: set[int]) -> dict[str, Any]:
     """What of the house an episode can reach from ``start`` (a record's ``house``): the floor it
     can see by exploring (m², :meth:`~ex2_gym.scenes.scene.Scene.explorable_floor` on the
     top-down map's cells: the coverage ratio's denominator), the rooms with a navigable cell in
-    it (``[id, type]``), and the speaker-category instances
-    in those rooms (``[id, mpcat40 name]``; an instance whose room is not one of the scene's
-    rooms, as in a scan without regions, counts as reachable)."""
+    it (``[id, type]``), and the speaker-category instances in those rooms (``[id, mpcat40
+    name]``; an instance whose room is not one of the scene's rooms, as in a scan without
+    regions, counts as reachable)."""
+    from ex2_gym.sim.topdown import SEEN_CELL
     from ex2_gym.taxonomy import MPCAT40
 
     rooms = scene.reachable_rooms(float(start[0]), float(start[1]))
     reachable, known = {r.id for r in rooms}, {r.id for r in scene.rooms}
-    from ex2_gym.sim.topdown import SEEN_CELL
-
     floor, cell = scene.explorable_floor(float(start[0]), float(start[1])), scene.navmap.cell
     k = max(1, int(round(SEEN_CELL / cell)))  # counted on the top-down map's cells, as area seen is
     rows, cols = floor.shape[0] // k, floor.shape[1] // k
@@ -49,7 +49,6 @@ def house_of(scene: Any, start: Any, speaker: set[int]) -> dict[str, Any]:
     return {"reachable_area": round(area, 4), "rooms": [[r.id, r.type] for r in rooms],
             "instances": [[i.id, MPCAT40[i.category]] for i in scene.instances
                           if i.category in speaker and (i.room in reachable or i.room not in known)]}
-RESOLUTION = 84  # the navigation agents' camera (they see 84x84 after preprocessing)
 
 
 @dataclass(frozen=True)
