@@ -228,9 +228,11 @@ EXPLAIN_SPEAKER: Final[str] = "object>1"
 
 
 def explain_ranked(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The explore-and-explain track: the captioned runs whose results hold Table III under
-    :data:`EXPLAIN_SPEAKER`, by episode set, then by house F1 (highest first)."""
-    track = [r for r in results if has_table_three(r) and EXPLAIN_SPEAKER in r["speech"]["columns"]]
+    """The explore-and-explain track: the captioned runs of the standard track (no privileged
+    agent, no noise) whose results hold Table III under :data:`EXPLAIN_SPEAKER`, by episode set,
+    then by house F1 (highest first)."""
+    track = [r for r in results if has_table_three(r) and EXPLAIN_SPEAKER in r["speech"]["columns"]
+             and r.get("track", "standard") == "standard"]
     return sorted(track, key=lambda r: (r["episode_set"]["name"],
                                         -(r["speech"]["columns"][EXPLAIN_SPEAKER]["house_f1"]["mean"] or 0.0)))
 
