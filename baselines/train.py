@@ -545,18 +545,17 @@ def plot_curve(run: Path) -> None:
     if evals:
         n = int(evals[-1]["episodes"])
         x = np.array([e["steps"] for e in evals])
-        for ax, measures, title in (
-                (axes[2], (("area", "area seen"),), f"val: area seen (m², {n} episodes, 95 % CI)"),
-                (axes[3], (("surprisal", "paper's surprisal"), ("explore_surprisal", "exploration surprisal")),
-                 f"val: reference surprisal ({n} episodes, 95 % CI)")):
-            for key, label in measures:
-                mean = np.array([e[f"{key}_mean"] for e in evals])
-                half = np.nan_to_num(np.array([e[f"{key}_ci95"] for e in evals]))
-                ax.plot(x, mean, "o-", label=label)
-                ax.fill_between(x, mean - half, mean + half, alpha=0.25)
-            ax.set_title(title)
-            if len(measures) > 1:
-                ax.legend()
+        twin = axes[3].twinx()  # the exploration surprisal is some 30 times smaller than the paper's
+        for ax, key, label, colour in ((axes[2], "area", "area seen", "C0"),
+                                       (axes[3], "surprisal", "paper's surprisal (left)", "C0"),
+                                       (twin, "explore_surprisal", "exploration surprisal (right)", "C1")):
+            mean = np.array([e[f"{key}_mean"] for e in evals])
+            half = np.nan_to_num(np.array([e[f"{key}_ci95"] for e in evals]))
+            ax.plot(x, mean, "o-", label=label, color=colour)
+            ax.fill_between(x, mean - half, mean + half, alpha=0.2, color=colour)
+        axes[2].set_title(f"val: area seen (m², {n} episodes, 95 % CI)")
+        axes[3].set_title(f"val: reference surprisal ({n} episodes, 95 % CI)")
+        axes[3].legend(handles=axes[3].get_lines() + twin.get_lines(), loc="lower right")
     for ax in axes:
         ax.set_xlabel("environment steps")
     fig.tight_layout()
