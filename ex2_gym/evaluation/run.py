@@ -40,9 +40,11 @@ def house_of(scene: Any, start: Any, speaker: set[int]) -> dict[str, Any]:
     from ex2_gym.sim.topdown import SEEN_CELL
     from ex2_gym.taxonomy import MPCAT40
 
-    rooms = scene.reachable_rooms(float(start[0]), float(start[1]))
+    x, y = float(start[0]), float(start[1])
+    component = scene.reachable(x, y)  # labelled once, for the rooms and the floor
+    rooms = scene.reachable_rooms(x, y, component)
     reachable, known = {r.id for r in rooms}, {r.id for r in scene.rooms}
-    floor, cell = scene.explorable_floor(float(start[0]), float(start[1])), scene.navmap.cell
+    floor, cell = scene.explorable_floor(x, y, component), scene.navmap.cell
     k = max(1, int(round(SEEN_CELL / cell)))  # counted on the top-down map's cells, as area seen is
     rows, cols = floor.shape[0] // k, floor.shape[1] // k
     area = float(floor[: rows * k, : cols * k].reshape(rows, k, cols, k).any(axis=(1, 3)).sum()) * (cell * k) ** 2

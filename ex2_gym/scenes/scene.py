@@ -194,7 +194,7 @@ class Scene:
         k = int(np.argmin((rows - int(row)) ** 2 + (cols - int(col)) ** 2))
         return labels == labels[rows[k], cols[k]]
 
-    def explorable_floor(self, x: float, y: float) -> np.ndarray:
+    def explorable_floor(self, x: float, y: float, reachable: np.ndarray | None = None) -> np.ndarray:
         """The floor an agent starting at (x, y) can see by exploring: the 4-connected regions
         of visible floor (``interior`` and not ``occluder``, as the top-down map counts area
         seen) that hold a cell of :meth:`reachable`."""
@@ -202,7 +202,7 @@ class Scene:
 
         floor = self.navmap.interior & ~self.navmap.occluder
         labels, _ = label(floor)
-        ids = np.unique(labels[self.reachable(x, y) & floor])
+        ids = np.unique(labels[(self.reachable(x, y) if reachable is None else reachable) & floor])
         return np.isin(labels, ids[ids > 0])
 
     def room_at(self, x: float, y: float) -> Room | None:
@@ -213,12 +213,12 @@ class Scene:
         inside = [r for r in self.rooms if len(r.footprint) >= 3 and Polygon(r.footprint).contains_point((x, y))]
         return min(inside, key=lambda r: r.area) if inside else None
 
-    def reachable_rooms(self, x: float, y: float) -> tuple[Room, ...]:
-        """The rooms with a navigable cell reachable from (x, y) (:meth:`reachable`) inside
-        their footprint."""
+    def reachable_rooms(self, x: float, y: float, reachable: np.ndarray | None = None) -> tuple[Room, ...]:
+        """The rooms with a navigable cell reachable from (x, y) (:meth:`reachable`, or the mask
+        ``reachable`` already computed for that point) inside their footprint."""
         from matplotlib.path import Path as Polygon
 
-        rows, cols = np.nonzero(self.reachable(x, y))
+        rows, cols = np.nonzero(self.reachable(x, y) if reachable is None else reachable)
         if len(rows) == 0:
             return ()
         xs, ys = self.navmap.cell_to_world(rows, cols)
