@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Rebuild the leaderboard from replays: every Table I row on the shipped set test-216 (12 start
-# poses in each of the 18 test houses), each run packed into a submission, replayed by the
-# scoring script and published from the replay (benchmark/publish.py; rows marked `replayed`);
+# poses in each of the 18 test houses), each run packed into a submission, which
+# benchmark/publish.py replays afresh and publishes from its replay (rows marked `replayed`);
 # then Table II: the shipped eX² agent with each reference captioner and each shipped Transformer captioner
 # (baselines/checkpoints/captioner-L<N>.pt, row ex2+transformer-L<N>; an ablation
 # captioner-L<N>-<what differs>.pt, row ex2+transformer-L<N>-<what differs>). Every step resumes when
-# the script is run again.
+# the script is run again (a row's run resumes; its replay starts afresh).
 #   WORKERS=2 SET=test-216 benchmark/make_board.sh
 #   ROWS="random spin" benchmark/make_board.sh    # only these rows (names as below)
 #   BATCH=8 ROWS=coverage benchmark/make_board.sh  # a policy's episodes in lockstep, run and replay (same records)
@@ -17,11 +17,10 @@ SET=${SET:-test-216}
 WORKERS=${WORKERS:-2}
 ROWS=${ROWS:-}
 BATCH=${BATCH:-}
-replay() {  # replay NAME: its committed submission scored again by this checkout, then published
+replay() {  # replay NAME: its committed submission replayed by this checkout and published
   local sub="benchmark/submissions/$1-$SET.ex2sub"
   cp "$sub" "bench-runs/$1-$SET.ex2sub"
-  ex2-bench score "bench-runs/$1-$SET.ex2sub" --workers "$WORKERS" ${BATCH:+--batch "$BATCH"} --out "bench-runs/rescore-$1-$SET"
-  python benchmark/publish.py "bench-runs/$1-$SET.ex2sub" "bench-runs/rescore-$1-$SET"
+  python benchmark/publish.py "bench-runs/$1-$SET.ex2sub" --workers "$WORKERS" ${BATCH:+--batch "$BATCH"}
 }
 if [ -n "${REPLAY:-}" ]; then
   mkdir -p bench-runs
@@ -33,8 +32,7 @@ row() {  # row NAME ex2-bench-arguments...
   if [ -n "$ROWS" ] && [[ " $ROWS " != *" $name "* ]]; then return 0; fi
   ex2-bench "$@" --split "$SET" --workers "$WORKERS" ${BATCH:+--batch "$BATCH"} --name "$name" --out "bench-runs/$name-$SET"
   ex2-bench submit "bench-runs/$name-$SET" -o "bench-runs/$name-$SET.ex2sub"
-  ex2-bench score "bench-runs/$name-$SET.ex2sub" --workers "$WORKERS" ${BATCH:+--batch "$BATCH"} --out "bench-runs/score-$name-$SET"
-  python benchmark/publish.py "bench-runs/$name-$SET.ex2sub" "bench-runs/score-$name-$SET"
+  python benchmark/publish.py "bench-runs/$name-$SET.ex2sub" --workers "$WORKERS" ${BATCH:+--batch "$BATCH"}
 }
 row random --agent baselines.random
 for control in spin alternate edge_jitter bump circle; do

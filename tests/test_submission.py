@@ -79,7 +79,25 @@ def test_replay_with_one_or_two_workers_is_identical_and_resumes(runs, tmp_path,
     capsys.readouterr()
     assert _score(runs, sub, two, "--workers", "2") == 0
     assert "resuming: 3 of 4 episodes" in capsys.readouterr().err
-    assert (one / "results.json").read_bytes() == (two / "results.json").read_bytes()
+    fresh, resumed = (json.loads((d / "results.json").read_text()) for d in (one, two))
+    assert resumed["verification"].pop("resumed_episodes") == 3 and resumed == fresh
+    assert "| replayed, 3 episodes resumed |" in (two / "table.md").read_text()
+    # a record edited in a replay folder (its first surprisal +1) of a claims-free submission (the
+    # board's copy, which nothing checks the records against) is resumed, said so, and verifies no row
+    from ex2_gym.evaluation.submission import without_claims, write_submission
+
+    bare, three = tmp_path / "bare.ex2sub", tmp_path / "three"
+    write_submission(without_claims(read_submission(sub)[0]), bare)
+    assert _score(runs, bare, three) == 0
+    victim = sorted((three / "records").glob("*.json"))[0]
+    edited = json.loads(victim.read_text())
+    edited["surprisal"][0] += 1.0
+    victim.write_text(json.dumps(edited))
+    capsys.readouterr()
+    assert _score(runs, bare, three, "--against", str(one / "results.json")) == 1
+    err = capsys.readouterr().err
+    assert "not verified" in err and "4 episode(s) were resumed from records already in the replay folder" in err
+    assert _score(runs, bare, tmp_path / "new", "--against", str(one / "results.json")) == 0
     # another submission into the same folder is refused
     other = _tampered(runs, tmp_path, lambda d: d["agent"].update(name="other"))
     with pytest.raises(SystemExit):
@@ -147,11 +165,11 @@ def test_forged_claims_are_rejected_or_rescored_and_flagged(runs, tmp_path, caps
         _score(runs, path, tmp_path / "out")
     err = capsys.readouterr().err
     assert "rejected" in err and message in err and "episode 'val/00#00'" in err
-    assert _score(runs, path, tmp_path / "out", "--rescore") == 0
-    results = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert _score(runs, path, tmp_path / "rescored", "--rescore") == 0
+    results = json.loads((tmp_path / "rescored" / "results.json").read_text())
     honest = json.loads((runs["nav"] / "results.json").read_text())
     assert results["verification"]["rescored"] and results["summary"] == honest["summary"]
-    assert "| replayed, re-scored |" in (tmp_path / "out" / "table.md").read_text()
+    assert "| replayed, re-scored |" in (tmp_path / "rescored" / "table.md").read_text()
 
 
 CAPTIONS = [
@@ -286,63 +304,81 @@ def _publish_and_checkout(root, tmp_path):  # type: ignore[no-untyped-def]
     return publish, checkout
 
 
-def test_publishing_is_a_checkout_script_that_takes_only_the_replay_of_that_file(tmp_path, capsys):
-    """``benchmark/publish.py SUB REPLAY`` publishes into its checkout; the installed commands
-    have no ``--leaderboard`` (it said where publishing went). ``--withdraw ROW --why`` takes a
-    row off the board, which then says so and why."""
+def test_publishing_replays_the_submission_itself_and_trusts_no_folder(oracle_mini_run, tmp_path, capsys):
+    """``benchmark/publish.py SUB`` replays the submission afresh and publishes that replay into
+    its checkout: it takes no replay folder (one written by hand, with the file's SHA-256, once
+    put 999 m² on the board marked replayed), keeps its replay only in a new or empty ``--out``,
+    and a submission whose claims the replay contradicts is refused with the board unchanged
+    (issue 43). The installed commands have no ``--leaderboard``. ``--withdraw ROW --why`` takes
+    a row off the board, which then says so and why."""
     import hashlib
-    import shutil
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
     publish, checkout = _publish_and_checkout(root, tmp_path)
-    sub = tmp_path / "random-test-216.ex2sub"
-    shutil.copy(root / "benchmark" / "submissions" / "random-test-216.ex2sub", sub)
-    replay = tmp_path / "replay"
-    replay.mkdir()
-    args = [str(sub), str(replay), "--checkout", str(checkout)]
-    assert publish.main(args) == 2 and "no results.json; replay the submission first" in capsys.readouterr().err
-    results = json.loads((root / "benchmark" / "results" / "random-test-216.json").read_text())
-    (replay / "results.json").write_text(json.dumps(results))  # the replay of another file
-    assert publish.main(args) == 2 and "is not the replay of" in capsys.readouterr().err
+    run, _ = oracle_mini_run
+    sub = tmp_path / "bump+oracle-mini.ex2sub"
+    assert bench(["submit", str(run), "-o", str(sub)]) == 0
+    name = json.loads((run / "results.json").read_text())["name"]
+    stem = f"{name}-mini"
+
+    forged = tmp_path / "forged"  # a hand-written "replay" of this very file: no longer an argument at all
+    forged.mkdir()
+    row = json.loads((run / "results.json").read_text())
+    row["verification"] = {"method": "replay", "submission_sha256": hashlib.sha256(sub.read_bytes()).hexdigest()}
+    (forged / "results.json").write_text(json.dumps(row))
+    assert publish.main([str(sub), str(forged), "--checkout", str(checkout)]) == 2
+    assert "takes no replay folder" in capsys.readouterr().err
+    assert publish.main([str(sub), "--out", str(forged), "--checkout", str(checkout)]) == 2
+    assert "is not a new or empty folder" in capsys.readouterr().err
+    doc, _ = read_submission(sub)
+    lying = copy.deepcopy(doc)
+    lying["episodes"][0]["claimed"]["area_seen"][-1] += 10.0  # its final area, 10 m² more
+    (tmp_path / "lying.ex2sub").write_text(json.dumps(lying))
+    assert publish.main([str(tmp_path / "lying.ex2sub"), "--batch", "4", "--checkout", str(checkout)]) == 2
+    assert "replay disagrees with what the submission claims" in capsys.readouterr().err
     assert (checkout / "leaderboard.md").read_text() == "old board\n"
-    results["verification"]["submission_sha256"] = hashlib.sha256(sub.read_bytes()).hexdigest()
-    (replay / "results.json").write_text(json.dumps(results))
-    assert publish.main(args) == 0
-    assert "| random |" in (checkout / "leaderboard.md").read_text()
-    assert (checkout / "benchmark" / "submissions" / "random-test-216.ex2sub").is_file()
-    assert json.loads((checkout / "benchmark" / "results" / "random-test-216.json").read_text()) == results
-    assert "random" in (checkout / "docs" / "board" / "index.html").read_text()
+    assert not list((checkout / "benchmark" / "results").iterdir())
+
+    kept = tmp_path / "kept"
+    args = [str(sub), "--batch", "4", "--checkout", str(checkout)]
+    assert publish.main([*args, "--out", str(kept)]) == 0
+    published = json.loads((checkout / "benchmark" / "results" / f"{stem}.json").read_text())
+    assert published == json.loads((kept / "results.json").read_text())
+    assert published["verification"]["submission_sha256"] == hashlib.sha256(sub.read_bytes()).hexdigest()
+    assert "resumed_episodes" not in published["verification"]
+    assert f"| {name} |" in (checkout / "leaderboard.md").read_text()
+    assert (checkout / "benchmark" / "submissions" / f"{stem}.ex2sub").is_file()
+    assert (checkout / "docs" / "board" / "reports" / f"{stem}.html").is_file()
+    assert f'data-name="{name}"' in (checkout / "docs" / "board" / "index.html").read_text()
     with pytest.raises(SystemExit):
         bench(["score", str(sub), "--leaderboard"])
-    assert "python benchmark/publish.py SUB REPLAY" in capsys.readouterr().err
+    assert "python benchmark/publish.py SUB" in capsys.readouterr().err
 
     # a row withdrawn leaves the board with its reason, and comes back when it is published again
     assert publish.main(["--withdraw", "no-such-row", "--why", "x", "--checkout", str(checkout)]) == 2
     err = capsys.readouterr().err
-    assert "'no-such-row': no such row" in err and "random-test-216" in err
-    assert publish.main(["--withdraw", "random-test-216", "--checkout", str(checkout)]) == 2
+    assert "'no-such-row': no such row" in err and stem in err
+    assert publish.main(["--withdraw", stem, "--checkout", str(checkout)]) == 2
     assert "give the reason with --why" in capsys.readouterr().err
-    assert (checkout / "benchmark" / "results" / "random-test-216.json").is_file()
-    assert publish.main(["--withdraw", "random-test-216", "--why", "its submission was lost",
-                         "--checkout", str(checkout)]) == 0
+    assert publish.main(["--withdraw", stem, "--why", "its submission was lost", "--checkout", str(checkout)]) == 0
     board = (checkout / "leaderboard.md").read_text()
-    assert "| random |" not in board and "- `random-test-216` (" in board and "its submission was lost" in board
-    assert not (checkout / "benchmark" / "results" / "random-test-216.json").exists()
-    assert not (checkout / "benchmark" / "submissions" / "random-test-216.ex2sub").exists()
+    assert f"| {name} |" not in board and f"- `{stem}` (" in board and "its submission was lost" in board
+    assert not (checkout / "benchmark" / "results" / f"{stem}.json").exists()
+    assert not (checkout / "benchmark" / "submissions" / f"{stem}.ex2sub").exists()
     page = (checkout / "docs" / "board" / "index.html").read_text()
-    assert 'data-name="random"' not in page and "<code>random-test-216</code>" in page
+    assert f'data-name="{name}"' not in page and f"<code>{stem}</code>" in page
     assert "its submission was lost" in page
     record = checkout / "benchmark" / "withdrawn.json"
-    kept = record.read_text()
-    record.write_text('[{"row": "random-test-216", "date": "2026-12-22"}]')  # a damaged record: nothing written
+    kept_record = record.read_text()
+    record.write_text(f'[{{"row": "{stem}", "date": "2026-12-22"}}]')  # a damaged record: refused before the replay
     assert publish.main(args) == 2
     assert "withdrawn.json[0]: field 'why'" in capsys.readouterr().err
-    assert not (checkout / "benchmark" / "results" / "random-test-216.json").exists()
-    record.write_text(kept)
+    assert not (checkout / "benchmark" / "results" / f"{stem}.json").exists()
+    record.write_text(kept_record)
     assert publish.main(args) == 0
     board = (checkout / "leaderboard.md").read_text()
-    assert "| random |" in board and "Withdrawn rows" not in board
+    assert f"| {name} |" in board and "Withdrawn rows" not in board
 
 
 def test_withdraw_takes_a_board_row_by_name_and_nothing_outside_the_board(tmp_path, capsys):
@@ -429,12 +465,12 @@ def test_score_against_checks_every_field_of_a_whole_replay(runs, tmp_path, caps
     forged = copy.deepcopy(row)
     forged["speech"]["columns"]["object>1"]["cov>1%"]["mean"] = 0.123
     (tmp_path / "forged.json").write_text(json.dumps(forged))
-    assert _score(runs, sub, tmp_path / "again", "--against", str(tmp_path / "forged.json")) == 1
+    assert _score(runs, sub, tmp_path / "cov", "--against", str(tmp_path / "forged.json")) == 1
     assert "speech.columns.object>1.cov>1%.mean" in capsys.readouterr().err
     forged = copy.deepcopy(row)
     forged["summary"]["area"]["mean"] = 999.0
     (tmp_path / "forged.json").write_text(json.dumps(forged))
-    assert _score(runs, sub, tmp_path / "again", "--against", str(tmp_path / "forged.json")) == 1
+    assert _score(runs, sub, tmp_path / "area", "--against", str(tmp_path / "forged.json")) == 1
     assert "summary.area.mean" in capsys.readouterr().err
     leaves = list(_numbers(row))
     assert len(leaves) > 300

@@ -67,7 +67,7 @@ def round_robin(episodes: list[Episode]) -> list[Episode]:
 #: What ``--leaderboard`` (gone) now answers: publishing is a repository script.
 LEADERBOARD_MOVED: Final[str] = (
     "--leaderboard is not part of the installed package (it wrote into the checkout): replay the submission with "
-    "ex2-bench score, then publish it from the checkout with python benchmark/publish.py SUB REPLAY")
+    "ex2-bench score, then publish it from the checkout with python benchmark/publish.py SUB (which replays it afresh)")
 
 #: What a run folder holds: the files ``ex2-bench`` and ``ex2-bench score`` write, and the
 #: folders they write into.

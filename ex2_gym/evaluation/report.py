@@ -89,11 +89,14 @@ TABLE_HEAD: Final[str] = ("| agent | area seen (m²) ↑ | coverage ratio (%) | 
 
 def verification(results: dict[str, Any]) -> str:
     """How a result was obtained: ``replayed`` (``ex2-bench score``), ``replayed, re-scored``
-    (its claims disagreed with the replay) or ``self-reported`` (the runner's own records)."""
+    (its claims disagreed with the replay), either with ``, N episodes resumed`` (taken from
+    records already in the replay folder, which nothing proves the replay wrote) or
+    ``self-reported`` (the runner's own records)."""
     v = results.get("verification")
     if not v:
         return "self-reported"
-    return "replayed, re-scored" if v.get("rescored") else "replayed"
+    how = "replayed, re-scored" if v.get("rescored") else "replayed"
+    return f"{how}, {v['resumed_episodes']} episodes resumed" if v.get("resumed_episodes") else how
 
 
 def is_partial(results: dict[str, Any]) -> bool:
@@ -714,9 +717,7 @@ def publish(checkout: Path, results_path: Path, results: dict[str, Any], doc: di
     from ex2_gym.evaluation.html import write_board_page
     from ex2_gym.evaluation.submission import without_claims, write_submission
 
-    results_dir, board = checkout / "benchmark" / "results", checkout / "leaderboard.md"
-    if not board.is_file() or not results_dir.is_dir():
-        raise PublishRefusedError(f"{checkout} is not an ex2-gym checkout (no leaderboard.md and benchmark/results/)")
+    results_dir, board = check_board(checkout)
     shipped = shipped_set(doc["name"])
     if shipped is None or shipped["checksum"] != doc.get("checksum"):
         raise PublishRefusedError(f"only runs of the shipped sets ({', '.join(SHIPPED_SETS)}) are published, not set "
@@ -749,6 +750,17 @@ def publish(checkout: Path, results_path: Path, results: dict[str, Any], doc: di
         shutil.copy(report, page.parent / "reports" / f"{stem}.html")
     write_board_page(results_dir, page, submissions)
     return write_leaderboard(results_dir, board)
+
+
+def check_board(checkout: Path) -> tuple[Path, Path]:
+    """The board of the ex2-gym checkout ``checkout`` (its ``benchmark/results/`` and
+    ``leaderboard.md``), checked before anything is replayed or written: it is a checkout, and its
+    withdrawn record reads (:class:`PublishRefusedError` otherwise)."""
+    results_dir, board = checkout / "benchmark" / "results", checkout / "leaderboard.md"
+    if not board.is_file() or not results_dir.is_dir():
+        raise PublishRefusedError(f"{checkout} is not an ex2-gym checkout (no leaderboard.md and benchmark/results/)")
+    withdrawn(results_dir)
+    return results_dir, board
 
 
 def board_paths(board: Path) -> tuple[Path, Path]:

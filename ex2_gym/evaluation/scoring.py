@@ -9,7 +9,10 @@ with the submitted actions, scores the replay exactly as ``ex2-bench`` scores a 
 compares what the submission claims with it: the first disagreement (episode, step, field,
 both values) rejects the submission, or with ``--rescore`` is reported and the replay's
 scores stand, flagged. The replay writes records and results into ``--out`` (default
-``bench-runs/score-<name>-<set>``) and resumes when run again.
+``bench-runs/score-<name>-<set>``) and resumes when run again; a resumed replay's results say how
+many episodes came from records already there (``verification.resumed_episodes``), and such
+results never verify a row (``--against``) nor reach the board (``benchmark/publish.py`` replays
+into a fresh folder).
 """
 
 from __future__ import annotations
@@ -294,7 +297,9 @@ def _check_replay_folder(out: Path, run_meta: dict[str, Any]) -> None:
 
 def _verified(row: dict[str, Any], doc: dict[str, Any], results: dict[str, Any], against: Path, where: str) -> bool:
     """Print whether the replay re-verifies the board row (:func:`row_disagreement`)."""
-    problem = row_disagreement(row, doc, results)
+    resumed = results["verification"].get("resumed_episodes", 0)
+    problem = (f"{resumed} episode(s) were resumed from records already in the replay folder, which this command did "
+               "not write; replay into a new --out") if resumed else row_disagreement(row, doc, results)
     if problem:
         print(f"ex2-bench score: not verified against {against}: {problem}", file=sys.stderr)
         return False
@@ -376,7 +381,9 @@ def _score(args: argparse.Namespace) -> int:
     except EpisodeRecordError as exc:
         raise UsageError(str(exc)) from None
     if done:
-        print(f"resuming: {done} of {len(episodes)} episodes already replayed in {out}", file=sys.stderr)
+        print(f"resuming: {done} of {len(episodes)} episodes already replayed in {out} (records this command did not "
+              "write: the results say so, and are never verified against a row or published; a new --out replays "
+              "them all)", file=sys.stderr)
     if todo:
         from tqdm import tqdm
 
@@ -404,6 +411,8 @@ def _score(args: argparse.Namespace) -> int:
         "description": agent.get("description", ""), "partial": len(episodes) < len(set_episodes),
         "rescored": bool(disagreements), "disagreements": disagreements[:20],
         "disagreeing_episodes": len(disagreements)}
+    if done:  # taken from the folder, not replayed here: nothing proves this command wrote them
+        results["verification"]["resumed_episodes"] = done
     if doc["captioner"]:
         from ex2_gym.evaluation.report import speech_summary
 
