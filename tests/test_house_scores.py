@@ -72,7 +72,7 @@ def test_the_thresholds_decide_what_is_told():
 def test_silence_and_sitting_still_score_low_and_missing_data_is_no_score():
     """A silent episode tells nothing: recall 0 and F1 0 (not undefined); a house without
     reachable instances has no recall; speech from records before version 4 gets no Table III."""
-    from ex2_gym.metrics.house import has_house, house_columns, score_houses
+    from ex2_gym.metrics.house import has_house, house_columns, score_houses, summarise_houses
 
     silent = EpisodeSpeech("s", (), HOUSE)
     (s,) = score_houses([silent])
@@ -83,7 +83,8 @@ def test_silence_and_sitting_still_score_low_and_missing_data_is_no_score():
     assert e.told_recall is None and e.house_f1 is None and e.told_precision == 1.0
     old = EpisodeSpeech("o", (Caption(20, "a chair", {"chair": 0.5}),))
     assert not has_house([old]) and house_columns([old]) == {}
-    assert house_columns([_episode(), silent])["house_f1"].mean == pytest.approx((0.75 + 0.0) / 2)
+    assert house_columns([_episode(), silent])["house_f1"] == pytest.approx([0.75, 0.0])
+    assert summarise_houses(score_houses([_episode(), silent]))["house_f1"].mean == pytest.approx((0.75 + 0.0) / 2)
 
 
 def test_room_types_are_named_by_their_own_words():

@@ -259,14 +259,12 @@ def test_a_row_is_re_verified_against_its_results_with_or_without_claims(runs, t
     assert "content checksum" in capsys.readouterr().err
 
 
-def test_every_board_row_has_its_submission_and_replays_to_its_scores(tmp_path):
+def test_every_board_row_has_its_submission():
     """``benchmark/submissions/<row>.ex2sub`` is each board row's evidence: every row has one,
-    its content checksum is the one the row's results record, and replaying some of its
-    episodes gives the row's scores."""
+    and its content checksum is the one the row's results record (the next test replays it)."""
     from pathlib import Path
 
-    from ex2_gym.evaluation.scoring import row_disagreement
-    from ex2_gym.evaluation.submission import content_sha256, write_submission
+    from ex2_gym.evaluation.submission import content_sha256
 
     root = Path(__file__).resolve().parents[1]
     rows = sorted((root / "benchmark" / "results").glob("*.json"))
@@ -282,13 +280,33 @@ def test_every_board_row_has_its_submission_and_replays_to_its_scores(tmp_path):
     subs = {f.stem for f in (root / "benchmark" / "submissions").glob("*.ex2sub")}
     assert subs == {f.stem for f in rows}, "a submission without its board row"
     assert "Rows without their submission" not in (root / "leaderboard.md").read_text()
-    doc, _ = read_submission(root / "benchmark" / "submissions" / "random-test-216.ex2sub")
-    write_submission(doc | {"episodes": doc["episodes"][:2], "partial": True},  # two episodes keep the test short
-                     tmp_path / "two.ex2sub")
-    assert bench(["score", str(tmp_path / "two.ex2sub"), "--out", str(tmp_path / "replay")]) == 0
+
+
+def _board_rows() -> list[str]:
+    from pathlib import Path
+
+    return sorted(f.stem for f in (Path(__file__).resolve().parents[1] / "benchmark" / "results").glob("*.json"))
+
+
+@pytest.mark.parametrize("row_name", _board_rows())
+def test_one_episode_of_every_board_row_replays_to_its_scores(row_name, tmp_path):
+    """Every board row is replayed here, one of its episodes (a different one per row): a row
+    forged as a whole, or an episode's navigation or speech scores edited, fails (issue 43)."""
+    import zlib
+    from pathlib import Path
+
+    from ex2_gym.evaluation.scoring import row_disagreement
+    from ex2_gym.evaluation.submission import write_submission
+
+    root = Path(__file__).resolve().parents[1]
+    doc, _ = read_submission(root / "benchmark" / "submissions" / f"{row_name}.ex2sub")
+    episode = doc["episodes"][zlib.crc32(row_name.encode()) % len(doc["episodes"])]
+    write_submission(doc | {"episodes": [episode], "partial": True}, tmp_path / "one.ex2sub")
+    assert bench(["score", str(tmp_path / "one.ex2sub"), "--batch", "1", "--out", str(tmp_path / "replay")]) == 0
     replayed = json.loads((tmp_path / "replay" / "results.json").read_text())
-    row = json.loads((root / "benchmark" / "results" / "random-test-216.json").read_text())
-    assert len(replayed["per_episode"]) == 2 and row_disagreement(row, doc, replayed) is None
+    row = json.loads((root / "benchmark" / "results" / f"{row_name}.json").read_text())
+    assert [p["episode"] for p in replayed["per_episode"]] == [episode["id"]]
+    assert row_disagreement(row, doc, replayed) is None
 
 
 def _publish_and_checkout(root, tmp_path):  # type: ignore[no-untyped-def]
@@ -487,6 +505,24 @@ def test_score_against_checks_every_field_of_a_whole_replay(runs, tmp_path, caps
     del older["speech"]["columns"]["object>1"]["house_f1"]
     assert "only the replay has it" in document_difference(row, older)
 
+    # a replay of one episode checks that episode's speech scores too (the board test replays one
+    # episode of each row): one edited Table III value of it fails, naming the episode and cell
+    from ex2_gym.evaluation.scoring import row_disagreement
+    from ex2_gym.evaluation.submission import write_submission
+
+    doc, _ = read_submission(sub)
+    one = doc["episodes"][1]
+    write_submission(doc | {"episodes": [one], "partial": True}, tmp_path / "one.ex2sub")
+    assert _score(runs, tmp_path / "one.ex2sub", tmp_path / "one") == 0
+    replayed = json.loads((tmp_path / "one" / "results.json").read_text())
+    assert row_disagreement(row, doc, replayed) is None
+    k = row["speech"]["per_episode"]["episodes"].index(one["id"])
+    forged = copy.deepcopy(row)
+    values = forged["speech"]["per_episode"]["columns"]["depth>0.5"]["loquacity"]
+    values[k] += 1.0
+    problem = row_disagreement(forged, doc, replayed)
+    assert problem is not None and one["id"] in problem and "depth>0.5 loquacity" in problem
+
 
 def test_the_committed_board_is_generated_from_its_results(tmp_path):
     """``leaderboard.md`` and ``docs/board/index.html`` are what the board code writes from
@@ -518,3 +554,34 @@ def test_the_committed_board_is_generated_from_its_results(tmp_path):
                 again = mean_ci95(p.get(key) for p in doc["per_episode"])
                 assert (again.mean, again.ci95, again.n) == pytest.approx(
                     (cell["mean"], cell["ci95"], cell["n"]), rel=1e-12), (f.name, key)
+        speech = doc.get("speech")
+        if speech is None:
+            continue
+        if "per_episode" not in speech:  # scored before results held per-episode speech: replay it
+            assert f.stem in SPEECH_NOT_PER_EPISODE, f"{f.name}: no per-episode speech scores; replay and publish it"
+            continue
+        assert f.stem not in SPEECH_NOT_PER_EPISODE, f"{f.name} was replayed: take it off SPEECH_NOT_PER_EPISODE"
+        assert speech["per_episode"]["episodes"] == [p["episode"] for p in doc["per_episode"]], f.name
+        assert speech["per_episode"]["columns"].keys() == speech["columns"].keys(), f.name
+        for col, cells in speech["columns"].items():  # every Table II and III cell
+            values = speech["per_episode"]["columns"][col]
+            assert values.keys() == cells.keys(), (f.name, col)
+            for key, cell in cells.items():
+                defined = [v for v in values[key] if v is not None]
+                assert len(defined) == cell["n"], (f.name, col, key)
+                if defined:  # the mean by hand; the interval by the one definition (tested on its own)
+                    assert sum(defined) / len(defined) == pytest.approx(cell["mean"], rel=1e-5, abs=1e-6), \
+                        (f.name, col, key)
+                    again = mean_ci95(values[key])
+                    assert again.ci95 == pytest.approx(cell["ci95"], rel=1e-4, abs=1e-6), (f.name, col, key)
+
+
+#: Captioned board rows whose results were scored before results files held each episode's speech
+#: scores (issue 43): their Table II and III cells are not yet tied to per-episode values. Each
+#: leaves this list when ``REPLAY=<row> benchmark/make_board.sh`` publishes it again.
+SPEECH_NOT_PER_EPISODE: frozenset[str] = frozenset({
+    "edge_jitter+transformer-L2-test-216", "ex2+constant-test-216", "ex2+noun_list-test-216", "ex2+oracle-test-216",
+    "ex2+transformer-L1-scaled-warmup-test-216", "ex2+transformer-L1-test-216",
+    "ex2+transformer-L2-scaled-warmup-test-216", "ex2+transformer-L2-test-216",
+    "ex2+transformer-L3-coco-epochs-test-216", "ex2+transformer-L6-test-216", "frontier+transformer-L2-test-216",
+    "random+transformer-L2-test-216"})

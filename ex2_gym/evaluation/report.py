@@ -170,23 +170,34 @@ def run_markdown(results: dict[str, Any], records: list[dict[str, Any]]) -> str:
 
 
 def speech_summary(records: list[dict[str, Any]], out: Path | None = None) -> dict[str, Any]:
-    """Table II of a captioned run: per speaker column, every caption measure (mean, ci95, n);
-    with ``out``, each column's speech records go to ``out/speech/<policy>-<threshold>.json``
-    (``ex2-score-captions`` reproduces each cell from them)."""
+    """Tables II and III of a captioned run: per speaker column, every caption and house measure
+    (mean, ci95, n: ``columns``) and its value in each episode (``per_episode``: the episodes'
+    ids, in the order of the results' ``per_episode``, and per column and measure the values to
+    :data:`SPEECH_DIGITS` decimals, ``None`` where undefined), of which each cell is the
+    summary; with ``out``, each column's speech records go to
+    ``out/speech/<policy>-<threshold>.json`` (``ex2-score-captions`` reproduces each cell from them)."""
     from dataclasses import asdict
 
     from ex2_gym.metrics.speech import table_two
     from ex2_gym.metrics.speech_records import dump_speech_records, write_json
     from ex2_gym.speaker import SCALE_VERSION
 
-    columns = {}
-    for key, (speech, summary) in table_two(records).items():
-        columns[key] = {k: asdict(v) for k, v in summary.items()}
+    columns, values = {}, {}
+    for key, column in table_two(records).items():
+        columns[key] = {k: asdict(v) for k, v in column.summary.items()}
+        values[key] = {k: [None if v is None else round(v, SPEECH_DIGITS) for v in vs]
+                       for k, vs in column.values.items()}
         if out is not None:
-            write_json(dump_speech_records(speech), out / "speech" / (key.replace(">", "-") + ".json"))
+            write_json(dump_speech_records(column.speech), out / "speech" / (key.replace(">", "-") + ".json"))
     cap = records[0]["captioner"]
     return {"captioner": cap, "oracle": bool(cap.get("privileged")), "speaker_period": records[0]["speaker_period"],
-            "speaker_scale": SCALE_VERSION, "columns": columns}
+            "speaker_scale": SCALE_VERSION, "columns": columns,
+            "per_episode": {"episodes": [r["episode"] for r in records], "columns": values}}
+
+
+#: The decimals a results file keeps of each episode's speech scores (a fraction to 10⁻⁶: the
+#: cells, means over episodes, agree with them to 10⁻⁶).
+SPEECH_DIGITS: Final[int] = 6
 
 
 #: The paper's loquacities (Table II, 6-layer captioner) per speaker column, for comparison.

@@ -169,9 +169,28 @@ def row_disagreement(row: dict[str, Any], doc: dict[str, Any], replayed: dict[st
         if field is not None:
             return (f"episode {p['episode']}: {field} {p.get(field)!r} from the replay, "
                     f"{None if q is None else q.get(field)!r} on the row")
+    theirs_speech, mine_speech = _speech_by_episode(row), _speech_by_episode(replayed)
+    if theirs_speech is not None:  # a row scored before its file held per-episode speech has none to compare
+        for episode, cells in (mine_speech or {}).items():
+            q = theirs_speech.get(episode, {})
+            field = next((k for k in cells if k not in q or not _same_score(k[1], cells[k], q[k])), None)
+            if field is not None:
+                return (f"episode {episode}: speech {field[0]} {field[1]} {cells[field]!r} from the replay, "
+                        f"{q.get(field)!r} on the row")
     if len(replayed["per_episode"]) == len(row["per_episode"]):  # a whole replay: every field of the file
         return document_difference(replayed, row)
     return None
+
+
+def _speech_by_episode(results: dict[str, Any]) -> dict[str, dict[tuple[str, str], Any]] | None:
+    """A captioned results file's per-episode speech scores as ``{episode: {(column, measure):
+    value}}`` (``None`` for a file without them)."""
+    per = (results.get("speech") or {}).get("per_episode")
+    if not per:
+        return None
+    return {episode: {(col, measure): vs[k] for col, measures in per["columns"].items()
+                      for measure, vs in measures.items()}
+            for k, episode in enumerate(per["episodes"])}
 
 
 #: The fields of a results file that a replay may give otherwise: the SHA-256 of the file that

@@ -230,14 +230,21 @@ def score_episodes(episodes: Sequence[EpisodeSpeech], scoring: CaptionScoring = 
     return out
 
 
+def episode_values(scores: Sequence[EpisodeScores], scoring: CaptionScoring = CaptionScoring()
+                   ) -> dict[str, list[float | None]]:
+    """Every measure of :func:`summarise` per episode, in the episodes' order: Cov>p%, P>p%,
+    F1>p%, div, loquacity (``None`` where undefined)."""
+    out: dict[str, list[float | None]] = {coverage_key(th): [s.coverage[coverage_key(th)] for s in scores]
+                                          for th in scoring.thresholds}
+    for th in scoring.thresholds:
+        out[precision_key(th)] = [s.precision.get(precision_key(th)) for s in scores]
+        out[f1_key(th)] = [s.f1.get(f1_key(th)) for s in scores]
+    out["div"] = [s.diversity for s in scores]
+    out["loquacity"] = [float(s.loquacity) for s in scores]
+    return out
+
+
 def summarise(scores: Sequence[EpisodeScores], scoring: CaptionScoring = CaptionScoring()
               ) -> dict[str, Summary]:
-    """Means with 95% CIs over episodes of every measure: Cov>p%, P>p%, F1>p%, div, loquacity."""
-    out = {coverage_key(th): mean_ci95(s.coverage[coverage_key(th)] for s in scores)
-           for th in scoring.thresholds}
-    for th in scoring.thresholds:
-        out[precision_key(th)] = mean_ci95(s.precision.get(precision_key(th)) for s in scores)
-        out[f1_key(th)] = mean_ci95(s.f1.get(f1_key(th)) for s in scores)
-    out["div"] = mean_ci95(s.diversity for s in scores)
-    out["loquacity"] = mean_ci95(float(s.loquacity) for s in scores)
-    return out
+    """Means with 95% CIs over episodes of every measure (:func:`episode_values`)."""
+    return {key: mean_ci95(values) for key, values in episode_values(scores, scoring).items()}

@@ -40,7 +40,7 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Annotated, Any, Final
+from typing import Annotated, Final
 
 import numpy as np
 from pydantic import BeforeValidator
@@ -201,17 +201,25 @@ def score_houses(episodes: Sequence[EpisodeSpeech], vectors: WordVectors | None 
     return out
 
 
+def house_values(scores: Sequence[HouseScores]) -> dict[str, list[float | None]]:
+    """Each Table III column per episode, in the episodes' order (``None`` where undefined)."""
+    return {key: [getattr(s, key) for s in scores] for key in TABLE_THREE}
+
+
 def summarise_houses(scores: Sequence[HouseScores]) -> dict[str, Summary]:
     """Each Table III column's mean and 95 % interval over the episodes where it is defined."""
-    return {key: mean_ci95(getattr(s, key) for s in scores) for key in TABLE_THREE}
+    return {key: mean_ci95(values) for key, values in house_values(scores).items()}
 
 
-def house_columns(speech: Sequence[EpisodeSpeech], vectors: WordVectors | None = None) -> dict[str, Any]:
-    """Table III's cells of one speaker column (``{key: Summary}``), or ``{}`` for older records."""
+def house_columns(speech: Sequence[EpisodeSpeech], vectors: WordVectors | None = None
+                  ) -> dict[str, list[float | None]]:
+    """Table III's per-episode values of one speaker column (:func:`house_values`), or ``{}``
+    for older records."""
     if not has_house(speech):
         return {}
-    return summarise_houses(score_houses(speech, vectors))
+    return house_values(score_houses(speech, vectors))
 
 
 __all__ = ["NAME_SIMILARITY", "TABLE_THREE", "TOLD_FRACTION", "House", "HouseScores", "has_house", "house_columns",
-           "names", "object_nouns", "room_named", "score_house", "score_houses", "summarise_houses", "told_about"]
+           "house_values", "names", "object_nouns", "room_named", "score_house", "score_houses", "summarise_houses",
+           "told_about"]

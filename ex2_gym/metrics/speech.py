@@ -12,10 +12,10 @@ captions *that the policy let through*, loquacity) and, from version-4 records, 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
-from ex2_gym.metrics.captions import Caption, CaptionScoring, EpisodeSpeech, score_episodes, summarise
-from ex2_gym.metrics.stats import Summary
+from ex2_gym.metrics.captions import Caption, CaptionScoring, EpisodeSpeech, episode_values, score_episodes
+from ex2_gym.metrics.stats import Summary, mean_ci95
 from ex2_gym.speaker import SpeakerPolicy, paper_scale, signals_of, speaking_steps, table_policies
 
 
@@ -45,12 +45,20 @@ def speech_of(record: dict[str, Any], policy: SpeakerPolicy, scale: float | None
     return EpisodeSpeech(record["episode"], tuple(captions), record.get("house"))
 
 
+class SpeechColumn(NamedTuple):
+    """One speaker column of Tables II and III: the episodes' speech, every measure per episode
+    (in the records' order) and its summary over the episodes."""
+
+    speech: list[EpisodeSpeech]
+    values: dict[str, list[float | None]]
+    summary: dict[str, Summary]
+
+
 def table_two(records: Sequence[dict[str, Any]], scoring: CaptionScoring = CaptionScoring(),
-              policies: Sequence[SpeakerPolicy] | None = None
-              ) -> dict[str, tuple[list[EpisodeSpeech], dict[str, Summary]]]:
-    """Per policy column (:func:`policy_key`): the episodes' speech and the summary of every
-    caption measure (Cov, P, F1 per threshold, div, loquacity) and, from version-4 records,
-    of Table III's house measures (:mod:`ex2_gym.metrics.house`)."""
+              policies: Sequence[SpeakerPolicy] | None = None) -> dict[str, SpeechColumn]:
+    """Per policy column (:func:`policy_key`): the episodes' speech, and every caption measure
+    (Cov, P, F1 per threshold, div, loquacity) and, from version-4 records, Table III's house
+    measures (:mod:`ex2_gym.metrics.house`), per episode and summarised (mean, 95 % interval)."""
     from ex2_gym.metrics.house import house_columns
     from ex2_gym.metrics.language import WordVectors
 
@@ -60,9 +68,9 @@ def table_two(records: Sequence[dict[str, Any]], scoring: CaptionScoring = Capti
     out = {}
     for policy in policies or table_policies():
         speech = [speech_of(r, policy, scale) for r in records]
-        out[policy_key(policy)] = (speech, summarise(score_episodes(speech, scoring, vectors), scoring)
-                                   | house_columns(speech, vectors))
+        values = episode_values(score_episodes(speech, scoring, vectors), scoring) | house_columns(speech, vectors)
+        out[policy_key(policy)] = SpeechColumn(speech, values, {k: mean_ci95(v) for k, v in values.items()})
     return out
 
 
-__all__ = ["SpeechRecordError", "check_captioned", "policy_key", "speech_of", "table_two"]
+__all__ = ["SpeechColumn", "SpeechRecordError", "check_captioned", "policy_key", "speech_of", "table_two"]

@@ -190,13 +190,26 @@ def scores_document(scores: list[EpisodeScores], summary: dict[str, Summary],
     }
 
 
+def dumps(doc: Any, level: int = 0) -> str:
+    """``doc`` as JSON indented by one space a level, with each list of numbers or strings on one
+    line (a record's poses, a results file's per-episode values): what :func:`write_json` writes."""
+    pad, inner = " " * level, " " * (level + 1)
+    if isinstance(doc, dict) and doc:
+        items = (f"{inner}{json.dumps(str(k))}: {dumps(v, level + 1)}" for k, v in doc.items())
+        return "{\n" + ",\n".join(items) + f"\n{pad}}}"
+    if isinstance(doc, (list, tuple)) and doc and any(isinstance(v, (dict, list, tuple)) for v in doc):
+        return "[\n" + ",\n".join(f"{inner}{dumps(v, level + 1)}" for v in doc) + f"\n{pad}]"
+    return json.dumps(doc)
+
+
 def write_json(doc: dict[str, Any], path: str | os.PathLike[str]) -> Path:
-    """Write atomically: a temporary file renamed into place, so nothing is half-written."""
+    """Write :func:`dumps` of ``doc`` atomically: a temporary file renamed into place, so nothing
+    is half-written."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + f".tmp{os.getpid()}")
     try:
-        tmp.write_text(json.dumps(doc, indent=1, sort_keys=False) + "\n")
+        tmp.write_text(dumps(doc) + "\n")
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)  # only left when the write or the rename failed
