@@ -96,32 +96,40 @@ def test_room_types_are_named_by_their_own_words():
     assert not room_named("anything", "")
 
 
-def test_naming_every_category_wins_table_two_but_not_table_three(oracle_mini_run):
-    """On the oracle's own mini run, a captioner that names all 15 speaker categories in every
-    caption (a third-party plugin's trick) covers more than the oracle in Table II, and tells
-    about more of the house, but far less precisely: its house F1 is below the oracle's."""
-    import dataclasses
+def _explain(out):  # type: ignore[no-untyped-def]
     import json
 
-    from ex2_gym.evaluation.records import read_record
-    from ex2_gym.metrics.captions import score_episodes, summarise
-    from ex2_gym.metrics.house import score_houses, summarise_houses
-    from ex2_gym.metrics.speech import speech_of
-    from ex2_gym.speaker import make_policy, paper_scale
-    from ex2_gym.taxonomy import SPEAKER_CATEGORIES
+    results = json.loads((out / "results.json").read_text())
+    return results["speech"]["columns"]["object>1"], results["summary"]
 
-    out, _ = oracle_mini_run
-    records = [read_record(p) for p in sorted((out / "records").rglob("*.json"))]
-    policy = make_policy("object", 1)
-    oracle = [speech_of(r, policy, paper_scale()) for r in records]
-    every = "a " + ", a ".join(c.replace("_", " ") for c in SPEAKER_CATEGORIES)
-    trick = [dataclasses.replace(e, captions=tuple(dataclasses.replace(c, text=every) for c in e.captions))
-             for e in oracle]
-    table2 = {name: summarise(score_episodes(s))["cov>1%"].mean for name, s in (("oracle", oracle), ("trick", trick))}
-    table3 = {name: summarise_houses(score_houses(s)) for name, s in (("oracle", oracle), ("trick", trick))}
-    assert table2["trick"] > table2["oracle"]
-    assert table3["trick"]["told_recall"].mean >= table3["oracle"]["told_recall"].mean
-    assert table3["trick"]["told_precision"].mean < table3["oracle"]["told_precision"].mean / 2
-    assert table3["trick"]["house_f1"].mean < table3["oracle"]["house_f1"].mean
-    written = json.loads((out / "results.json").read_text())["speech"]["columns"]["object>1"]["house_f1"]["mean"]
-    assert table3["oracle"]["house_f1"].mean == pytest.approx(written)
+
+def test_third_party_tricks_rank_below_the_honest_pairing_in_table_three(oracle_mini_run, tmp_path, monkeypatch):
+    """Plugins that are not the repository's, each run by ``ex2-bench`` on mini beside the bump
+    control with the oracle captioner (``conftest.oracle_mini_run``): a captioner that names all
+    15 speaker categories in every caption covers more than the oracle in Table II, but tells
+    the house far less precisely; one that names what the room it guesses usually holds is no
+    better; and an agent that never leaves its start room tells less of the house with the
+    oracle itself. House F1 under O > 1 ranks each below bump + oracle (issue 42)."""
+    from pathlib import Path
+
+    from cli_run import run_cli
+
+    from ex2_gym.evaluation.cli import main
+
+    monkeypatch.syspath_prepend(str(Path(__file__).parent))
+    honest, honest_summary = _explain(oracle_mini_run[0])
+    runs = {}
+    for name, agent, captioner in (("every", "baselines.controls:bump", "third_party_explain:make_every_category"),
+                                   ("prior", "baselines.controls:bump", "third_party_explain:make_room_prior"),
+                                   ("one-room", "third_party_explain:make_one_room", "baselines.captioners.oracle")):
+        res = run_cli(main, "--agent", agent, "--captioner", captioner, "--split", "mini", "--batch", "4",
+                      "--out", str(tmp_path / name))
+        assert res.returncode == 0, res.stderr
+        runs[name] = _explain(tmp_path / name)
+    every, prior, one_room = (runs[k][0] for k in ("every", "prior", "one-room"))
+    assert every["cov>1%"]["mean"] > honest["cov>1%"]["mean"]  # Table II rewards naming everything
+    assert every["told_precision"]["mean"] < honest["told_precision"]["mean"] / 2
+    for trick in (every, prior, one_room):
+        assert trick["house_f1"]["mean"] < honest["house_f1"]["mean"]
+    assert one_room["told_recall"]["mean"] < honest["told_recall"]["mean"]
+    assert runs["one-room"][1]["area"]["mean"] < honest_summary["area"]["mean"]
