@@ -253,6 +253,8 @@ def float_one(): return _agent(lambda: 1.5)
 def raises(): return _agent(lambda: 1 / 0)
 def exits(): return _agent(lambda: sys.exit(3))
 def dies(): return _agent(lambda: os._exit(1) if _Base.__dict__ else 0)
+def dies_zero(): return _agent(lambda: os._exit(0) if _Base.__dict__ else 0)  # "success", no results
+def factory_dies(): os._exit(0)
 def segfault():
     import ctypes
     return _agent(lambda: ctypes.string_at(0))
@@ -276,6 +278,7 @@ def cap_short(): return _Cap(lambda v: [])
 def cap_string(): return _Cap(lambda v: "a room")
 def cap_raises(): return _Cap(lambda v: 1 / 0)
 def cap_exits(): return _Cap(lambda v: sys.exit(4))
+def cap_dies(): return _Cap(lambda v: os._exit(0) if v else 0)
 def cap_huge(): return _Cap(lambda v: ["a " * 10**6] * len(v))
 '''
 
@@ -492,13 +495,14 @@ def round_three_cases(base: dict[str, Path], fresh: Callable[[str], Path]) -> It
 def fault_cases(base: dict[str, Path], fresh: Callable[[str], Path]) -> Iterator[Case]:
     s = str(base["set"])
     for factory, workers in (("hang", 1), ("seven", 1), ("text", 1), ("none", 1), ("float_one", 1), ("raises", 1),
-                             ("exits", 1), ("dies", 2), ("segfault", 2), ("no_act", 1), ("factory_raises", 1),
+                             ("exits", 1), ("dies", 2), ("dies_zero", 1), ("dies_zero", 2), ("factory_dies", 1),
+                             ("segfault", 2), ("no_act", 1), ("factory_raises", 1),
                              ("not_an_agent", 1), ("numpy_int", 1)):
         yield Case("misbehaving agent", f"{factory} (--workers {workers})",
                    ["ex2-bench", "--agent", f"sweep_agents:{factory}", "--split", s, "--episodes", "2", "--workers",
                     str(workers), "--step-timeout", "5", "--out", str(fresh(""))], may_work=factory == "numpy_int")
     for factory in ("cap_hang", "cap_surrogate", "cap_number", "cap_short", "cap_string", "cap_raises", "cap_exits",
-                    "cap_huge"):
+                    "cap_dies", "cap_huge"):
         yield Case("misbehaving captioner", factory,
                    ["ex2-bench", "--agent", "baselines.random", "--captioner", f"sweep_agents:{factory}", "--split", s,
                     "--episodes", "1", "--step-timeout", "5", "--out", str(fresh(""))])

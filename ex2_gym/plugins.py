@@ -4,15 +4,16 @@ importable as it is or found in the current folder (as ``python -m`` finds it), 
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
 import importlib.util
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, NoReturn
 
 _ADDED: list[str] = []  # folders this process put on sys.path to import a plugin
 
@@ -104,6 +105,9 @@ def import_factory(spec: str, flag: str, default: str, hint: str,
         raise error(f"{flag} {spec!r}: cannot import {module_name!r} ({exc}){fix}") from None
     except SyntaxError as exc:
         raise error(f"{flag} {spec!r}: {exc.filename}:{exc.lineno}: syntax error ({exc.msg}); fix the module") from None
+    except SystemExit as exc:  # sys.exit (or os._exit under exits_refused) is the module's failure, not ours
+        raise error(f"{flag} {spec!r}: importing {module_name!r} {exit_cause(exc)}; a plugin module must not "
+                    "end the process: fix the module") from None
     except Exception as exc:  # the module's own code raised while importing
         raise error(f"{flag} {spec!r}: importing {module_name!r} raised {type(exc).__name__}: {exc}"
                     f"{_where(exc)}; fix the module") from None
@@ -132,9 +136,43 @@ def call_factory(factory: Callable[..., Any], spec: str, flag: str, option_flag:
         pass
     try:
         return factory(**options)
+    except SystemExit as exc:
+        raise error(f"{flag} {spec!r}: {getattr(factory, '__name__', 'the factory')}(**{options!r}) "
+                    f"{exit_cause(exc)}; a plugin must not end the process") from None
     except Exception as exc:
         raise error(f"{flag} {spec!r}: {getattr(factory, '__name__', 'the factory')}(**{options!r}) raised "
                     f"{type(exc).__name__}: {exc}{_where(exc)}") from None
+
+
+class PluginExit(SystemExit):
+    """``os._exit(code)`` called by plugin code while :func:`exits_refused` holds: raised
+    instead of ending the process at once (with no results and, for code 0, a success status)."""
+
+
+def exit_cause(exc: SystemExit) -> str:
+    """How plugin code tried to end the process: ``called os._exit(0)`` or ``called sys.exit(1)``."""
+    return f"called {'os._exit' if isinstance(exc, PluginExit) else 'sys.exit'}({exc.code!r})"
+
+
+@contextlib.contextmanager
+def exits_refused() -> Iterator[None]:
+    """While the bench runs plugins in its own process (``--workers 1``, and every import and
+    factory call): ``os._exit`` raises :class:`PluginExit` instead of ending the process, so
+    the bench reports the plugin's exit as its failure (exit status 2) rather than leaving with
+    the plugin's status and no message. Restored on leaving; worker processes that the bench
+    spawns are watched from outside instead (a worker that ends is a failed batch)."""
+    import posix
+
+    real = os._exit
+
+    def refuse(code: int) -> NoReturn:
+        raise PluginExit(code)
+
+    os._exit = posix._exit = refuse  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        os._exit = posix._exit = real  # type: ignore[assignment]
 
 
 def with_default_device(factory: Callable[..., Any], options: dict[str, Any], device: str | None) -> dict[str, Any]:

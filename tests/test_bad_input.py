@@ -108,6 +108,26 @@ def test_an_agent_that_never_returns_ends_the_run_with_a_message(tmp_path, monke
 
 
 @pytest.mark.parametrize("where, plugin, said", [
+    ("import", "import sys\nsys.exit(0)\n", "--agent 'quits': importing 'quits' called sys.exit(0)"),
+    ("factory", "import os\n\ndef make_agent():\n    os._exit(0)\n", "make_agent(**{}) called os._exit(0)"),
+    ("act", "import os\n\nclass A:\n    def reset(self, seed):\n        pass\n"
+            "    def act(self, observation, info):\n        os._exit(0)\n\ndef make_agent():\n    return A()\n",
+     "failed with agent 'quits': it called os._exit(0)"),
+])
+def test_a_plugin_that_ends_the_process_fails_the_run_with_a_message(tmp_path, where, plugin, said):
+    """An agent run in the bench's own process (``--workers 1``) that calls ``sys.exit(0)`` or
+    ``os._exit(0)`` at import, in its factory or in ``act`` once ended the run with exit 0, no
+    results and no message (issue 44): now the run fails, exit 2, saying what the plugin did."""
+    (tmp_path / "quits.py").write_text(plugin)
+    res = subprocess.run([sys.executable, "-m", "ex2_gym.evaluation.cli", "--agent", "quits", "--split", "mini",
+                          "--episodes", "1", "--out", str(tmp_path / "run")],
+                         capture_output=True, text=True, cwd=tmp_path, timeout=300,
+                         env=os.environ | {"PYTHONPATH": str(tmp_path)})
+    assert res.returncode == 2 and said in res.stderr and "Traceback" not in res.stderr, res.stderr
+    assert not (tmp_path / "run" / "results.json").exists()
+
+
+@pytest.mark.parametrize("where, plugin, said", [
     ("import", "import time\ntime.sleep(600)\n", "loading agent 'hung' (its import and make_agent)"),
     ("factory", "import time\n\ndef make_agent():\n    time.sleep(600)\n",
      "loading agent 'hung' (its import and make_agent)"),

@@ -51,11 +51,18 @@ def main(argv: list[str] | None = None) -> int:
     import signal
     import threading
 
+    from ex2_gym.plugins import PluginExit, exit_cause, exits_refused
+
     handles_term = threading.current_thread() is threading.main_thread() and \
         signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
     previous = signal.signal(signal.SIGTERM, _terminate) if handles_term else None
     try:
-        return _main(argv)
+        with exits_refused():
+            return _main(argv)
+    except PluginExit as exc:  # plugin code outside the guarded calls (an agent's close, a thread's atexit)
+        print(f"ex2-bench: error: plugin code {exit_cause(exc)}; a plugin must not end the process. The records "
+              "written so far are kept", file=sys.stderr)
+        return 2
     except KeyboardInterrupt as exc:
         how = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
         print(f"ex2-bench: {how}; the episode records written so far are kept, and the same command "

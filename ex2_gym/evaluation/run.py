@@ -648,8 +648,10 @@ def _died(spec: RunSpec, pool: ProcessPoolExecutor, done: int, out: Path, progre
 
 
 def _cause(exc: BaseException) -> str:
+    from ex2_gym.plugins import exit_cause
+
     if isinstance(exc, SystemExit):
-        return f"it called sys.exit({exc.code!r})"
+        return f"it {exit_cause(exc)}"
     return f"{type(exc).__name__}: {exc}"
 
 
