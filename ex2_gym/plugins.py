@@ -172,7 +172,7 @@ def exits_refused() -> Iterator[None]:
     try:
         yield
     finally:
-        os._exit = posix._exit = real  # type: ignore[assignment]
+        os._exit = posix._exit = real
 
 
 def with_default_device(factory: Callable[..., Any], options: dict[str, Any], device: str | None) -> dict[str, Any]:
