@@ -5,7 +5,7 @@ writes into the checkout (the installed library never does).
 
 replays the submission itself (``ex2-bench score`` into a fresh folder: no folder or records
 handed to it are trusted, and nothing is resumed) and publishes the replay: then
-``ex2_gym.evaluation.report.publish`` copies the results into ``benchmark/results/``, the
+``ex2_gym.evaluation.board.publish`` copies the results into ``benchmark/results/``, the
 claims-free submission into ``benchmark/submissions/`` and the replay's ``report.html`` into
 ``docs/board/reports/``, and regenerates ``leaderboard.md`` and ``docs/board/index.html``; only
 complete replays of a shipped set are published, never over a row with more episodes. The replay
@@ -14,7 +14,7 @@ anything else, with the reason; nothing is changed then.
 
     python benchmark/publish.py --withdraw ex2+my-agent-test-216 --why "its submission was lost"
 
-takes a row off the board instead (``ex2_gym.evaluation.report.withdraw``): its results,
+takes a row off the board instead (``ex2_gym.evaluation.board.withdraw``): its results,
 submission and report go, and ``leaderboard.md`` lists it, with the reason, under *Withdrawn rows*.
 """
 
@@ -30,8 +30,8 @@ CHECKOUT = Path(__file__).resolve().parents[1]
 
 
 def main(argv: list[str] | None = None) -> int:
+    from ex2_gym.evaluation.board import PublishRefusedError, check_board, publish
     from ex2_gym.evaluation.episodes import EpisodeSetError, load_episode_set
-    from ex2_gym.evaluation.report import PublishRefusedError, check_board, publish
     from ex2_gym.evaluation.submission import Submission, SubmissionError, check_header, read_submission
     from ex2_gym.schema import validate
 
@@ -103,7 +103,7 @@ def _publish_replay(checkout: Path, out: Path, sha: str, set_doc: dict, set_size
                     publish: Callable[..., Path]) -> tuple[dict, Path]:
     """Publish the replay this command just wrote into ``out`` (checked once more: it is the
     replay of the file with SHA-256 ``sha``, with nothing resumed)."""
-    from ex2_gym.evaluation.report import PublishRefusedError
+    from ex2_gym.evaluation.board import PublishRefusedError
     from ex2_gym.evaluation.submission import SubmissionError
     from ex2_gym.schema import parse_json
 
@@ -121,7 +121,7 @@ def _publish_replay(checkout: Path, out: Path, sha: str, set_doc: dict, set_size
 def _withdraw(checkout: Path, row: str, why: str, refuse: Callable[[str], int]) -> int:
     import datetime
 
-    from ex2_gym.evaluation.report import PublishRefusedError, withdraw
+    from ex2_gym.evaluation.board import PublishRefusedError, withdraw
 
     try:
         target = withdraw(checkout, row, why, datetime.date.today().isoformat())

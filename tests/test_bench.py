@@ -212,7 +212,7 @@ def test_no_worker_outlives_a_killed_bench(tmp_path):
 
 
 def test_leaderboard_takes_only_complete_runs_of_shipped_sets(tmp_path):
-    from ex2_gym.evaluation import report
+    from ex2_gym.evaluation import board as report
     from ex2_gym.evaluation.episodes import load_episode_set
 
     results_dir, board = tmp_path / "benchmark" / "results", tmp_path / "leaderboard.md"

@@ -175,7 +175,7 @@ def test_a_privileged_agent_runs_in_its_own_track(tmp_path):
     assert results["version"] == 4
     assert set(results["spearman"]) == {"surprisal", "novel_surprisal", "explore_surprisal"}
 
-    from ex2_gym.evaluation.report import write_leaderboard
+    from ex2_gym.evaluation.board import write_leaderboard
 
     std = json.loads(json.dumps(results)) | {"track": "standard", "name": "plain"}
     (tmp_path / "results").mkdir()
@@ -195,7 +195,7 @@ def test_a_privileged_agent_runs_in_its_own_track(tmp_path):
 
 
 def test_the_board_says_which_runs_see_more_or_less_than_random(tmp_path):
-    from ex2_gym.evaluation.report import against_random
+    from ex2_gym.evaluation.board import against_random
 
     def run(name: str, spec: str, mean: float, ci: float) -> dict:
         return {"name": name, "agent": {"spec": spec, "options": {}},

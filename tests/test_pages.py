@@ -136,11 +136,14 @@ def test_the_board_page_shows_the_explore_and_explain_track_with_its_filter(brow
     Table III cells under the object speaker; the track filter shows it alone."""
     from selenium.webdriver.support.ui import Select
 
-    from ex2_gym.evaluation.html import write_board_page
+    from ex2_gym.evaluation.board import write_board_page
 
     results_dir = tmp_path / "results"
     results_dir.mkdir()
-    shutil.copy(Path(__file__).resolve().parents[1] / "benchmark" / "results" / "random-test-216.json", results_dir)
+    older = json.loads((Path(__file__).resolve().parents[1] / "benchmark" / "results" / "random-test-216.json")
+                       .read_text())
+    del older["area_curve"]  # a row scored before results version 4
+    (results_dir / "random-test-216.json").write_text(json.dumps(older | {"version": 3}))
     run = json.loads((mini_run / "results.json").read_text())
     (results_dir / "bump+oracle-mini.json").write_text(json.dumps(run))
     page = write_board_page(results_dir, tmp_path / "board" / "index.html", tmp_path / "submissions")
@@ -161,7 +164,7 @@ def test_the_board_page_shows_the_explore_and_explain_track_with_its_filter(brow
 def test_the_leaderboard_page_lists_every_row_filters_and_sorts(browser, tmp_path):
     from selenium.webdriver.support.ui import Select
 
-    from ex2_gym.evaluation.html import write_board_page
+    from ex2_gym.evaluation.board import write_board_page
 
     results_dir = tmp_path / "results"  # the board's rows and one privileged row on another set
     shutil.copytree(Path(__file__).resolve().parents[1] / "benchmark" / "results", results_dir)
@@ -261,7 +264,7 @@ def test_hostile_text_on_the_board_page_is_inert(browser, tmp_path):
     """The board page's fields (name, agent spec and options, captioner, track, withdrawn rows)
     carry markup; it shows as text. And even markup that got past the escaping does not run:
     the page's Content-Security-Policy allows only its own scripts, by their hashes."""
-    from ex2_gym.evaluation.html import write_board_page
+    from ex2_gym.evaluation.board import write_board_page
 
     root = Path(__file__).resolve().parents[1]
     results_dir = tmp_path / "benchmark" / "results"

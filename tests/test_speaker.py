@@ -221,7 +221,7 @@ def test_bad_captioners_get_clear_errors(tmp_path):
 
 
 def test_a_captioners_provenance_reaches_its_records_results_and_the_board(tmp_path):
-    from ex2_gym.evaluation.report import write_leaderboard
+    from ex2_gym.evaluation.board import write_leaderboard
 
     (tmp_path / "made_caps.py").write_text(textwrap.dedent("""
         class Cap:

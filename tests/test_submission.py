@@ -436,7 +436,7 @@ def test_leaderboard_markdown_keeps_declared_text_as_text(tmp_path):
 
     import markdown
 
-    from ex2_gym.evaluation.report import write_leaderboard
+    from ex2_gym.evaluation.board import write_leaderboard
 
     root = Path(__file__).resolve().parents[1]
     hostile = '<img src=x onerror="alert(1)"> `<script>alert(2)</script>` | cell'
@@ -531,8 +531,8 @@ def test_the_committed_board_is_generated_from_its_results(tmp_path):
     import shutil
     from pathlib import Path
 
-    from ex2_gym.evaluation.html import write_board_page
-    from ex2_gym.evaluation.report import MEASURES, write_leaderboard
+    from ex2_gym.evaluation.board import write_board_page, write_leaderboard
+    from ex2_gym.evaluation.report import MEASURES
     from ex2_gym.metrics.stats import mean_ci95
 
     root = Path(__file__).resolve().parents[1]

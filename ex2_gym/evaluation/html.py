@@ -1,21 +1,19 @@
-"""Browsable pages of the benchmark: ``report.html`` in every run folder and the leaderboard page.
+"""Browsable pages of the benchmark: ``report.html`` in every run folder, and what every page
+is rendered with (the Jinja2 environment of ``ex2_gym/evaluation/templates/`` with
+autoescaping, the Content-Security-Policy, the cells), which the leaderboard page
+(:func:`ex2_gym.evaluation.board.write_board_page`) uses too.
 
-Both are single files that work offline from ``file://``: no script, style sheet, font or
+Every page is a single file that works offline from ``file://``: no script, style sheet, font or
 image is fetched from anywhere (images are inlined as ``data:`` URIs, the page's script is
-inlined). They are rendered with Jinja2 from ``ex2_gym/evaluation/templates/``.
+inlined and allowed by its hash).
 
 ``report.html`` (:func:`write_run_report`, written by ``ex2-bench`` and ``ex2-bench score``)
 holds the run's Table I row (``results.json``), how it moved
-(:func:`ex2_gym.metrics.navigation.motion`), its Table II rows when it was captioned, a
+(:func:`ex2_gym.metrics.navigation.motion`), its Table II and III rows when it was captioned, a
 sortable per-episode table, each episode's trajectory drawn on its house's top-down map, and,
 for a captioned run, the speaker's decisions of a few episodes as thumbnails with each caption's
-nouns that name an object in view highlighted, and the captioner's provenance.
-
-The leaderboard page (:func:`write_board_page`, ``docs/board/index.html``, written with
-``leaderboard.md`` by ``ex2-bench --leaderboard`` and ``ex2-bench score --leaderboard``) lists
-every results file of ``benchmark/results/``, with a filter by track and episode set, each row
-linking to the report of its replay (``docs/board/reports/<row>.html``) when one is there and to
-its committed submission (``benchmark/submissions/``), which anyone replays with one command.
+nouns that name an object in view highlighted, a map of the objects told about, and the
+captioner's provenance.
 """
 
 from __future__ import annotations
@@ -53,7 +51,7 @@ EPISODE_COLUMNS: Final[tuple[tuple[str, str], ...]] = (
     ("forward", "forward %"))
 
 
-def _environment():  # type: ignore[no-untyped-def]
+def environment():  # type: ignore[no-untyped-def]
     from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescape
 
     # every template is HTML or is included into one (``*.html.j2``, ``_*.j2``): escape them all,
@@ -199,7 +197,7 @@ def _decisions(records: list[dict[str, Any]], load: Callable[[str], Any]) -> lis
     return out
 
 
-def _script_json(data: Any) -> str:
+def script_json(data: Any) -> str:
     """JSON safe inside a ``<script>`` element (no ``</script>`` can close it early)."""
     return json.dumps(data, separators=(",", ":")).replace("<", "\\u003c")
 
@@ -214,7 +212,7 @@ def _episode_rows(results: dict[str, Any], records: list[dict[str, Any]]) -> lis
         m = motion(r) if r is not None else {"forward": None, "collisions": None}
         objects = p.get("objects")
         rows.append({"episode": p["episode"], "scene": r["scene"] if r else "",
-                     "values": {"area": p.get("area"), "coverage": _scaled(p.get("coverage")),
+                     "values": {"area": p.get("area"), "coverage": scaled(p.get("coverage")),
                                 "objects": None if objects is None else 100 * objects,
                                 "explore_surprisal": p.get("explore_surprisal"),
                                 "novel_surprisal": p.get("novel_surprisal"), "surprisal": p.get("surprisal"),
@@ -236,12 +234,12 @@ def _summary_cells(results: dict[str, Any], keys: tuple[str, ...] | None = None)
         s = results["summary"].get(key)
         scale = 100.0 if key in PERCENT else 1.0
         s = s or {}
-        cells.append({"key": key, "heading": HEADINGS[key], "mean": _scaled(s.get("mean"), scale),
-                      "ci95": _scaled(s.get("ci95"), scale), "n": s.get("n")})
+        cells.append({"key": key, "heading": HEADINGS[key], "mean": scaled(s.get("mean"), scale),
+                      "ci95": scaled(s.get("ci95"), scale), "n": s.get("n")})
     return cells
 
 
-def _scaled(v: float | None, by: float = 100.0) -> float | None:
+def scaled(v: float | None, by: float = 100.0) -> float | None:
     return None if v is None else by * v
 
 
@@ -253,7 +251,7 @@ def _speech_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
         return []
     rows = []
     for key, m in speech["columns"].items():
-        cells = [{"mean": _scaled((m.get(k) or {}).get("mean")), "ci95": _scaled((m.get(k) or {}).get("ci95"))}
+        cells = [{"mean": scaled((m.get(k) or {}).get("mean")), "ci95": scaled((m.get(k) or {}).get("ci95"))}
                  for k in ("cov>1%", "cov>3%", "cov>5%", "cov>10%", "p>1%", "f1>1%", "div")]
         rows.append({"speaker": key, "cells": cells, "loquacity": m["loquacity"],
                      "paper_loquacity": PAPER_LOQUACITY.get(key)})
@@ -267,7 +265,7 @@ def _house_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
 
     if not has_table_three(results):
         return []
-    return [{"speaker": key, "cells": [{"key": k, "mean": _scaled(m[k]["mean"]), "ci95": _scaled(m[k]["ci95"])}
+    return [{"speaker": key, "cells": [{"key": k, "mean": scaled(m[k]["mean"]), "ci95": scaled(m[k]["ci95"])}
                                        for k in TABLE_THREE]}
             for key, m in results["speech"]["columns"].items()]
 
@@ -288,89 +286,18 @@ def write_run_report(out: Path, results: dict[str, Any], records: list[dict[str,
                                             "house": [int(i) for i, _ in (r.get("house") or {}).get("instances", [])],
                                             "seen": r.get("seen_instances"), "told": told.get(r["episode"])}
                              for r in records}}
-    html = _environment().get_template("report.html.j2").render(
+    html = environment().get_template("report.html.j2").render(
         results=results, verified=verification(results),
         sha=(results.get("verification") or {}).get("submission_sha256"), summary=_summary_cells(results),
         budgets=_summary_cells(results, BUDGET_KEYS), curve=results.get("area_curve"),
         motion=motion_line(records), speech=_speech_rows(results), house=_house_rows(results),
         provenance=provenance_lines([results]),
         captioner=(results.get("speech") or {}).get("captioner"), columns=EPISODE_COLUMNS, episodes=episodes,
-        decisions=_decisions(records, load), data=_script_json(data), csp=CSP_PLACEHOLDER)
+        decisions=_decisions(records, load), data=script_json(data), csp=CSP_PLACEHOLDER)
     html = with_csp(html)
     from ex2_gym.paths import write_atomic
 
     return write_atomic(out / "report.html", html)
 
 
-def board_rows(results: list[dict[str, Any]], reports: Path, submissions: Path) -> list[dict[str, Any]]:
-    """One row per results file, ranked by area seen within each set and track, with the
-    relative links of its replay's report and its submission where those files exist."""
-    from ex2_gym.evaluation.report import verification
-
-    rows = []
-    for r in results:
-        stem = f"{r['name']}-{r['episode_set']['name']}"
-        s = r["summary"]
-        explore = s.get("explore_surprisal")
-        rows.append({
-            "name": r["name"], "stem": stem, "set": r["episode_set"]["name"], "track": r.get("track", "standard"),
-            "agent": r["agent"]["spec"], "options": json.dumps(r["agent"].get("options") or {}, sort_keys=True),
-            "episodes": r["episodes"], "verified": verification(r), "version": r.get("version", 1),
-            "area": s["area"], "coverage": {k: _scaled((s.get("coverage") or {}).get(k)) for k in ("mean", "ci95")},
-            "budgets": [(s.get(f"area_{n}") or {}).get("mean") for n in (100, 250, 500)],
-            "curve": r.get("area_curve"),
-            "objects": {"mean": _scaled(s["objects"]["mean"]), "ci95": _scaled(s["objects"]["ci95"])},
-            "explore": explore, "surprisal": s["surprisal"],
-            "captioner": ((r.get("speech") or {}).get("captioner") or {}).get("spec"),
-            "sha": ((r.get("verification") or {}).get("submission_sha256") or "")[:12],
-            "report": f"reports/{stem}.html" if (reports / f"{stem}.html").is_file() else None,
-            "submission": f"{stem}.ex2sub" if (submissions / f"{stem}.ex2sub").is_file() else None})
-    rows.sort(key=lambda x: (x["set"], x["track"] != "standard", x["track"], -x["area"]["mean"]))
-    return rows
-
-
-def explain_rows(rows: list[dict[str, Any]], results: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The explore-and-explain track (:func:`ex2_gym.evaluation.report.explain_ranked`): each
-    run's Table III cells under its speaker column (in %) and Table II's Cov>1 %, with the links
-    of its board row (``rows``: :func:`board_rows` of ``results``)."""
-    from ex2_gym.evaluation.report import EXPLAIN_SPEAKER, explain_ranked
-    from ex2_gym.metrics.house import TABLE_THREE
-
-    by_stem = {r["stem"]: r for r in rows}
-    out = []
-    for r in explain_ranked(results):
-        m = r["speech"]["columns"][EXPLAIN_SPEAKER]
-        row = dict(by_stem[f"{r['name']}-{r['episode_set']['name']}"])
-        row["cells"] = [{"key": k, "mean": _scaled(m[k]["mean"]), "ci95": _scaled(m[k]["ci95"])}
-                        for k in (*TABLE_THREE, "cov>1%")]
-        out.append(row)
-    return out
-
-
-def write_board_page(results_dir: Path, page: Path, submissions: Path) -> Path:
-    """Write the leaderboard page ``page`` (``docs/board/index.html``) from every results file
-    in ``results_dir``; its rows link to ``reports/<name>-<set>.html`` beside the page and to
-    the submissions in ``submissions`` (module docstring). The withdrawn rows
-    (:func:`ex2_gym.evaluation.report.withdraw`) are listed below the table, with the reason."""
-    import os
-
-    from ex2_gym.evaluation.report import EXPLAIN_SPEAKER, withdrawn
-
-    results = [json.loads(f.read_text()) for f in sorted(results_dir.glob("*.json"))]
-    page.parent.mkdir(parents=True, exist_ok=True)
-    rows = board_rows(results, page.parent / "reports", submissions)
-    to_subs = Path(os.path.relpath(submissions, page.parent)).as_posix()
-    explain = explain_rows(rows, results)
-    curves = {f"{r['name']}|{r['set']}|{r['track']}": r["curve"] for r in rows if r["curve"]}
-    html = _environment().get_template("board.html.j2").render(
-        rows=rows, explain=explain, curves=_script_json(curves), speaker=EXPLAIN_SPEAKER,
-        sets=sorted({r["set"] for r in rows}),
-        tracks=sorted({r["track"] for r in rows} | ({"explain"} if explain else set())),
-        submissions=to_subs, withdrawn=withdrawn(results_dir), csp=CSP_PLACEHOLDER)
-    html = with_csp(html)
-    from ex2_gym.paths import write_atomic
-
-    return write_atomic(page, html)
-
-
-__all__ = ["board_rows", "explain_rows", "write_board_page", "write_run_report"]
+__all__ = ["CSP_PLACEHOLDER", "environment", "scaled", "script_json", "with_csp", "write_run_report"]
