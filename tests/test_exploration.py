@@ -252,6 +252,65 @@ def test_runs_compare_episode_by_episode(tmp_path, capsys):
     assert bad.value.code == 2 and "bad.json: not an 'ex2-nav-results' file" in capsys.readouterr().err
 
 
+def test_mean_and_interval_by_hand():
+    """Every cell of every table is :func:`mean_ci95`: the mean of the defined values and the
+    half-width of Student's 95 % interval, t(0.975, n − 1) s / √n, computed here by hand."""
+    from ex2_gym.metrics.stats import Summary, mean_ci95
+
+    # 1, 2, 4 (None left out): mean 7/3; squared deviations 16/9 + 1/9 + 25/9 = 42/9; s² = 42/18
+    s = mean_ci95([1, 2, None, 4])
+    assert s.n == 3 and isinstance(s.mean, float) and s.mean == pytest.approx(7 / 3)
+    assert s.ci95 == pytest.approx(4.302652730 * math.sqrt(42 / 18) / math.sqrt(3))
+    assert mean_ci95(iter([5])) == Summary(5.0, None, 1)  # one value: no interval
+    assert mean_ci95([None, None]) == Summary(None, None, 0) and mean_ci95([]) == Summary(None, None, 0)
+    assert mean_ci95([2.0, 2.0]) == Summary(2.0, 0.0, 2)
+
+
+def test_compare_refuses_runs_of_other_settings_and_bad_files(tmp_path, capsys):
+    """Runs pair up only on one episode set, step count and reference model, each refusal
+    naming both runs, the key and both values; each kind of bad file is one line naming it."""
+    from ex2_gym.evaluation.compare import CompareError, compare_table, main, paired_difference
+
+    def results(name: str, areas: list[float | None], **extra: object) -> dict:
+        per = [{"episode": f"e{k}", "area": a, "objects": None, "explore_surprisal": None, "surprisal": 1.0}
+               for k, a in enumerate(areas)]
+        return {"format": "ex2-nav-results", "version": 3, "name": name, "agent": {"spec": name},
+                "episode_set": {"name": "s", "checksum": "c"}, "steps": 1000, "reference": "r",
+                "per_episode": per} | extra
+
+    run, base = results("a", [3.0, None]), results("b", [1.0, 5.0])
+    for key, value in (("steps", 500), ("reference", "other"), ("episode_set", {"name": "t"})):
+        with pytest.raises(CompareError) as err:
+            paired_difference(run, base | {key: value}, "area")
+        assert str(err.value).startswith(f"'a' and 'b' differ in '{key}' ({run[key]!r} against {value!r})")
+    one = paired_difference(run, base, "area")  # one episode both scored: no interval
+    assert one == {"mean": 2.0, "ci95": None, "n": 1, "wins": 1}
+    table = compare_table([run, base], [base])
+    assert table.splitlines() == [
+        "| run | against | Δ area seen (m²) | Δ objects seen (%) | Δ exploration surprisal | Δ surprisal (paper's) |",
+        "|---|---|---|---|---|---|",
+        "| a | b | +2.00 (1/1) | – | – | +0.00 ± 0.00 (0/2) |"]  # b against itself is left out
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(base))
+    bad_files = {"missing.json": None, "text.json": "not json", "list.json": "[1]",
+                 "name.json": json.dumps(base | {"name": 7}), "version.json": json.dumps(base | {"version": True}),
+                 "item.json": json.dumps(base | {"per_episode": [7]}),
+                 "nan.json": json.dumps(base | {"per_episode": [{"episode": "e0", "area": float("nan")}]}),
+                 "flag.json": json.dumps(base | {"per_episode": [{"episode": "e0", "surprisal": True}]})}
+    said = {"missing.json": "cannot read it", "text.json": "not valid JSON", "list.json": "not an 'ex2-nav-results'",
+            "name.json": "field 'name' must be a string", "version.json": "'version' an integer",
+            "item.json": "per_episode[0] is 7, not an episode's scores",
+            "nan.json": "per_episode[0].area is nan; expected a finite number or null",
+            "flag.json": "per_episode[0].surprisal is True"}
+    for name, text in bad_files.items():
+        if text is not None:
+            (tmp_path / name).write_text(text)
+        with pytest.raises(SystemExit) as stop:
+            main([str(tmp_path / name), "--against", str(good)])
+        err = capsys.readouterr().err
+        assert stop.value.code == 2 and f"{name}: " in err and said[name] in err, (name, err)
+
+
 def test_coverage_ratio_and_budgets_by_hand():
     """Area seen after 100, 250 and 500 steps is the record's area at those steps (one entry
     every 50 steps); the coverage ratio divides by the explorable floor; the curve is the
