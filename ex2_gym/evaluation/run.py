@@ -657,8 +657,9 @@ def _cause(exc: BaseException) -> str:
 
 def _failed(spec: RunSpec, batch: list[Episode], out: Path, exc: BaseException) -> EpisodeFailedError:
     ids = ", ".join(e.id for e in batch)
+    with_captioner = f" and captioner {spec.captioner!r}" if spec.captioner else ""
     return EpisodeFailedError(
-        f"episode(s) {ids} failed with agent {spec.agent!r}: {_cause(exc)}. "
+        f"episode(s) {ids} failed with agent {spec.agent!r}{with_captioner}: {_cause(exc)}. "
         f"The records already written in {out} are kept; fix the cause and rerun the same command to resume")
 
 
