@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Mutation testing as the measure of the suite (issue 43), not part of .ci/run: mutmut mutates
+# the scorers ([tool.mutmut] only_mutate in pyproject.toml: ex2_gym/metrics/,
+# evaluation/scoring.py, compare.py, submission.py and the speaker) one change at a time and
+# runs the tests that reach the changed function (pytest_add_cli_args_test_selection); a mutant
+# that no test fails "survived". Then it prints the tally and the mutation score (killed over
+# killed + survived + timeouts; mutants no test reaches count as survived).
+#   benchmark/mutation.sh                                  # every named module (hours; JOBS=2)
+#   MUTANTS="ex2_gym.metrics.stats*" benchmark/mutation.sh # only these mutants (mutmut's names)
+#   mutmut show NAME; mutmut browse                        # a survivor, and all of them
+# mutmut keeps its state in mutants/ (git-ignored): a run resumes; rm -rf mutants/ starts afresh.
+# Subprocess tests never see a mutant (they import the installed package), so only in-process
+# tests kill mutants; that is why the selection leaves test_bad_input's command runs out.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+python -c "import mutmut" 2>/dev/null || pip install "mutmut==3.10.0"
+# shellcheck disable=SC2086
+OMP_NUM_THREADS=1 mutmut run --max-children "${JOBS:-2}" ${MUTANTS:-} || true
+mutmut export-cicd-stats >/dev/null
+python - <<'PY'
+import json
+from pathlib import Path
+
+stats = json.loads(Path("mutants/mutmut-cicd-stats.json").read_text())
+print(json.dumps(stats, indent=1))
+killed = stats.get("killed", 0)
+survived = stats.get("survived", 0) + stats.get("no_tests", 0) + stats.get("timeout", 0) + stats.get("suspicious", 0)
+total = killed + survived
+print(f"mutation score: {killed} of {total} killed ({100 * killed / max(total, 1):.1f} %)")
+PY
