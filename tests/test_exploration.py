@@ -290,14 +290,23 @@ def test_compare_refuses_runs_of_other_settings_and_bad_files(tmp_path, capsys):
         "| run | against | Δ area seen (m²) | Δ objects seen (%) | Δ exploration surprisal | Δ surprisal (paper's) |",
         "|---|---|---|---|---|---|",
         "| a | b | +2.00 (1/1) | – | – | +0.00 ± 0.00 (0/2) |"]  # b against itself is left out
+    import copy
+
+    again = compare_table([run], [copy.deepcopy(run), base])  # a copy of itself first: left out, b still paired
+    assert [line.split(" | ")[:2] for line in again.splitlines()[2:]] == [["| a", "b"]]
+    unversioned = {k: v for k, v in run.items() if k != "version"}  # a file before versions: no exploration column
+    assert paired_difference(unversioned, base, "explore_surprisal") is None
+    assert paired_difference(base, unversioned, "explore_surprisal") is None
     good = tmp_path / "good.json"
     good.write_text(json.dumps(base))
     bad_files = {"missing.json": None, "text.json": "not json", "list.json": "[1]",
+                 "format.json": json.dumps(base | {"format": "ex2-speech-records"}),
                  "name.json": json.dumps(base | {"name": 7}), "version.json": json.dumps(base | {"version": True}),
                  "item.json": json.dumps(base | {"per_episode": [7]}),
                  "nan.json": json.dumps(base | {"per_episode": [{"episode": "e0", "area": float("nan")}]}),
                  "flag.json": json.dumps(base | {"per_episode": [{"episode": "e0", "surprisal": True}]})}
-    said = {"missing.json": "cannot read it", "text.json": "not valid JSON", "list.json": "not an 'ex2-nav-results'",
+    said = {"missing.json": "cannot read it", "text.json": "not valid JSON (JSONDecodeError)",
+            "list.json": "not an 'ex2-nav-results'", "format.json": "not an 'ex2-nav-results' file",
             "name.json": "field 'name' must be a string", "version.json": "'version' an integer",
             "item.json": "per_episode[0] is 7, not an episode's scores",
             "nan.json": "per_episode[0].area is nan; expected a finite number or null",
