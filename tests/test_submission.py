@@ -104,6 +104,27 @@ def test_replay_with_one_or_two_workers_is_identical_and_resumes(runs, tmp_path,
         _score(runs, other, two)
 
 
+def test_a_replay_of_some_episodes_re_verifies_the_row_they_came_from(runs, tmp_path, capsys):
+    """``--episodes N`` and ``--episode ID`` replay part of a whole submission, which still is
+    the row's (its content checksum), so ``--against`` checks those episodes' scores; a bad
+    count or an unknown id is one line naming it."""
+    sub = runs["nav"].with_suffix(".ex2sub")
+    assert _score(runs, sub, tmp_path / "whole") == 0
+    row = tmp_path / "whole" / "results.json"
+    ids = [p["episode"] for p in json.loads(row.read_text())["per_episode"]]
+    capsys.readouterr()
+    assert _score(runs, sub, tmp_path / "two", "--episodes", "2", "--against", str(row)) == 0
+    assert "its replay of 2 episodes gives the row's scores of those episodes" in capsys.readouterr().out
+    assert _score(runs, sub, tmp_path / "one", "--episode", ids[-1], "--against", str(row)) == 0
+    assert [p["episode"] for p in json.loads((tmp_path / "one" / "results.json").read_text())["per_episode"]] == \
+        [ids[-1]]
+    for extra, said in ((["--episodes", "0"], "--episodes 0: expected a positive number"),
+                        (["--episode", "val/99#9"], "--episode 'val/99#9': ")):
+        with pytest.raises(SystemExit):
+            _score(runs, sub, tmp_path / "bad", *extra)
+        assert said in capsys.readouterr().err
+
+
 def _first(doc):
     return doc["episodes"][0]
 
@@ -289,24 +310,24 @@ def _board_rows() -> list[str]:
 
 
 @pytest.mark.parametrize("row_name", _board_rows())
-def test_one_episode_of_every_board_row_replays_to_its_scores(row_name, tmp_path):
-    """Every board row is replayed here, one of its episodes (a different one per row): a row
-    forged as a whole, or an episode's navigation or speech scores edited, fails (issue 43)."""
+def test_one_episode_of_every_board_row_replays_to_its_scores(row_name, tmp_path, capsys):
+    """Every board row is re-verified here as a user does it, on one of its episodes (a different
+    one per row): ``ex2-bench score SUB --episode ID --against RESULTS``. A row forged as a
+    whole, or an episode's navigation or speech scores edited, fails (issue 43)."""
     import zlib
     from pathlib import Path
 
-    from ex2_gym.evaluation.scoring import row_disagreement
-    from ex2_gym.evaluation.submission import write_submission
-
     root = Path(__file__).resolve().parents[1]
-    doc, _ = read_submission(root / "benchmark" / "submissions" / f"{row_name}.ex2sub")
-    episode = doc["episodes"][zlib.crc32(row_name.encode()) % len(doc["episodes"])]
-    write_submission(doc | {"episodes": [episode], "partial": True}, tmp_path / "one.ex2sub")
-    assert bench(["score", str(tmp_path / "one.ex2sub"), "--batch", "1", "--out", str(tmp_path / "replay")]) == 0
+    sub = root / "benchmark" / "submissions" / f"{row_name}.ex2sub"
+    doc, _ = read_submission(sub)
+    episode = doc["episodes"][zlib.crc32(row_name.encode()) % len(doc["episodes"])]["id"]
+    row = root / "benchmark" / "results" / f"{row_name}.json"
+    capsys.readouterr()
+    assert bench(["score", str(sub), "--episode", episode, "--batch", "1", "--out", str(tmp_path / "replay"),
+                  "--against", str(row)]) == 0, capsys.readouterr().err
+    assert "its replay of 1 episode gives the row's scores of those episodes" in capsys.readouterr().out
     replayed = json.loads((tmp_path / "replay" / "results.json").read_text())
-    row = json.loads((root / "benchmark" / "results" / f"{row_name}.json").read_text())
-    assert [p["episode"] for p in replayed["per_episode"]] == [episode["id"]]
-    assert row_disagreement(row, doc, replayed) is None
+    assert [p["episode"] for p in replayed["per_episode"]] == [episode]
 
 
 def _publish_and_checkout(root, tmp_path):  # type: ignore[no-untyped-def]

@@ -259,6 +259,10 @@ def _score_parser() -> argparse.ArgumentParser:
     parser.add_argument("--rescore", action="store_true",
                         help="score a submission whose claims disagree with the replay from the replay, flagged, "
                              "instead of rejecting it")
+    parser.add_argument("--episodes", type=int, default=None, metavar="N",
+                        help="replay only the submission's first N episodes (a quick re-verification with --against)")
+    parser.add_argument("--episode", action="append", default=[], metavar="ID",
+                        help="replay only this episode of the submission (repeatable), e.g. --episode test/03#07")
     parser.add_argument("--leaderboard", action="store_true", help=argparse.SUPPRESS)  # moved: benchmark/publish.py
     parser.add_argument("--against", type=Path, default=None, metavar="RESULTS.json",
                         help="re-verify a board row: exit 0 only if this is the row's submission and its replay "
@@ -300,6 +304,20 @@ def _read_checked(path: Path, split: str | None, scene_root_arg: str | None) -> 
     return doc, sha, set_doc, set_episodes, root
 
 
+def _chosen(episodes: list[Any], first: int | None, ids: list[str], where: str) -> list[Any]:
+    """The submission's episodes that ``--episodes N`` and ``--episode ID`` keep (all without them)."""
+    if first is not None and first < 1:
+        raise UsageError(f"--episodes {first}: expected a positive number of episodes to replay")
+    known = {e.id for e in episodes}
+    unknown = [i for i in ids if i not in known]
+    if unknown:
+        sample = ", ".join(sorted(known)[:3])
+        raise UsageError(f"--episode {unknown[0]!r}: {where} holds no such episode (it holds {len(known)}, e.g. "
+                         f"{sample})")
+    kept = [e for e in episodes if e.id in set(ids)] if ids else episodes
+    return kept[:first] if first is not None else kept
+
+
 def _check_replay_folder(out: Path, run_meta: dict[str, Any]) -> None:
     """``out/run.json`` names this submission (a new folder gets it): a replay resumes only its own."""
     meta_path = out / "run.json"
@@ -326,7 +344,7 @@ def _verified(row: dict[str, Any], doc: dict[str, Any], results: dict[str, Any],
     what = ("gives every field of the row's results (summary, Tables I to III, Spearman, provenance; only "
             f"{', '.join(sorted(MAY_DIFFER))} may differ)") if n == total else \
         f"gives the row's scores of those episodes (the summary and Tables II and III need all {total})"
-    print(f"verified: {where} is the submission of {against} and its replay of {n} episodes {what}")
+    print(f"verified: {where} is the submission of {against} and its replay of {n} episode{'s' * (n != 1)} {what}")
     return True
 
 
@@ -375,7 +393,7 @@ def _score(args: argparse.Namespace) -> int:
     agent = doc["agent"]
     name = agent["name"]
     submitted = {e["id"]: e for e in doc["episodes"]}
-    episodes = [e for e in set_episodes if e.id in submitted]
+    episodes = _chosen([e for e in set_episodes if e.id in submitted], args.episodes, args.episode, where)
     replay = Replay({i: e["actions"] for i, e in submitted.items()},
                     {i: [c["text"] for c in e.get("captions") or []] for i, e in submitted.items()},
                     doc["captioner"])
