@@ -604,4 +604,4 @@ SPEECH_NOT_PER_EPISODE: frozenset[str] = frozenset({
     "edge_jitter+transformer-L2-test-216", "ex2+constant-test-216", "ex2+noun_list-test-216", "ex2+oracle-test-216",
     "ex2+transformer-L1-scaled-warmup-test-216", "ex2+transformer-L1-test-216",
     "ex2+transformer-L2-scaled-warmup-test-216", "ex2+transformer-L3-coco-epochs-test-216",
-    "ex2+transformer-L6-test-216", "frontier+transformer-L2-test-216"})
+    "ex2+transformer-L6-test-216"})
