@@ -45,7 +45,8 @@ MARK = re.compile(r"<!-- results-table (?P<args>.*?)-->\n(?P<head>\|[^\n]*\n\|[^
                   r"<!-- /results-table -->", re.S)
 #: Columns that are never a speaker's measure, in a row that names its speaker (``ROW@SPEAKER``).
 NOT_SPEECH = frozenset({"scored", "episodes", "paper_loq", "area", "coverage", "objects", "explore_surprisal",
-                        "novel_surprisal", "surprisal"})
+                        "novel_surprisal", "surprisal", "area_100", "area_250", "area_500", "coverage_100",
+                        "coverage_250", "coverage_500"})
 #: Navigation measures shown as % (the rest: areas with one decimal, surprisals with two).
 PERCENT = frozenset({"objects", "coverage", "coverage_100", "coverage_250", "coverage_500"})
 
@@ -89,7 +90,10 @@ def _summary(results: dict[str, Any], measure: str, where: str) -> dict[str, Any
         columns = (results.get("speech") or {}).get("columns") or {}
         if speaker not in columns:
             raise TableError(f"{where}: row {results['name']!r} has no speech column {speaker!r}")
-        return columns[speaker].get(key)
+        if key not in columns[speaker]:
+            raise TableError(f"{where}: row {results['name']!r} has no speech measure {key!r} under {speaker!r} "
+                             f"(it has {', '.join(columns[speaker])})")
+        return columns[speaker][key]
     if measure not in results["summary"]:
         raise TableError(f"{where}: row {results['name']!r} has no measure {measure!r} "
                          f"(it has {', '.join(results['summary'])})")
@@ -98,7 +102,11 @@ def _summary(results: dict[str, Any], measure: str, where: str) -> dict[str, Any
 
 def _options(args: str, where: str) -> dict[str, str]:
     options = {}
-    for word in shlex.split(args):
+    try:
+        words = shlex.split(args)
+    except ValueError as exc:  # an unclosed quote: a label's apostrophe outside its quotes
+        raise TableError(f"{where}: cannot read the marker's options ({exc}); quote each value with \"...\"") from None
+    for word in words:
         key, eq, value = word.partition("=")
         if not eq or key not in {"rows", "columns", "best", "set", "paired"}:
             raise TableError(f"{where}: {word!r} is not rows=, columns=, best=, set= or paired=")

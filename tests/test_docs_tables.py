@@ -63,7 +63,9 @@ def test_a_marker_that_names_no_row_or_column_is_an_error_naming_the_file(tmp_pa
     for args, said in (('rows="nobody=x" columns="area"', "no board row 'nobody'"),
                        ('rows="random=x" columns="areas"', "no measure 'areas'"),
                        ('rows="random=x" columns="area" colour="red"', "'colour=red' is not rows="),
-                       ('rows="random=x" columns="area objects"', "header has 2 columns, its rows 3")):
+                       ('rows="random=x" columns="area objects"', "header has 2 columns, its rows 3"),
+                       ('rows="ex2+oracle@object>1=x" columns="cov>2%"', "no speech measure 'cov>2%' under 'object>1'"),
+                       ("rows=\"random=eX²'s\" columns='area", "cannot read the marker's options")):
         doc.write_text(f"<!-- results-table {args} -->\n| agent | area |\n|---|---|\n<!-- /results-table -->\n")
         assert tool.main(["--check", "--checkout", str(copy)]) == 2
         err = capsys.readouterr().err
