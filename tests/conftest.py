@@ -43,3 +43,17 @@ def oracle_mini_run(tmp_path_factory):
     res = subprocess.CompletedProcess(["ex2-bench"], done["returncode"], done["stdout"], done["stderr"])
     assert res.returncode == 0, res.stderr
     return out, res
+
+
+@pytest.fixture
+def terminal_sigint():  # type: ignore[no-untyped-def]
+    """Ctrl-C as in a terminal, even when the suite itself runs in the background: a shell starts
+    a background job with SIGINT ignored, and Python then raises no KeyboardInterrupt. Yields
+    ``preexec``, which gives a child process the same (``subprocess.Popen(preexec_fn=...)``)."""
+    import signal
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -731,7 +731,7 @@ def test_a_folder_given_as_agent_says_it_is_a_folder(tmp_path, capsys):
 @pytest.mark.parametrize(("sig", "code", "said"), [("SIGINT", 130, "interrupted"),
                                                    ("SIGTERM", 143, "terminated (SIGTERM)")])
 def test_a_signal_mid_run_is_one_line_and_the_resume_gives_the_same_records(tmp_path, monkeypatch, capsys, sig,
-                                                                            code, said):
+                                                                            code, said, terminal_sigint):
     """Ctrl-C, or SIGTERM from ``kill`` or a batch scheduler, in the middle of an episode: one line,
     exit 130 or 143, the finished records kept; the same command then resumes to exactly the
     records of a run that was never stopped."""
@@ -877,7 +877,7 @@ def test_output_paths_that_cannot_be_written_are_named_before_any_work(tmp_path,
             subprocess.run(["chattr", "-i", str(path)], check=True)
 
 
-def test_ctrl_c_is_one_line_and_endless_sizes_are_refused(tmp_path):
+def test_ctrl_c_is_one_line_and_endless_sizes_are_refused(tmp_path, terminal_sigint):
     """Ctrl-C in ex2-scene (drawing a large set) ends with one line and exit 130, nothing half
     written; sizes that would run for ever are refused with their limits (issue 44)."""
     import signal
@@ -887,7 +887,7 @@ def test_ctrl_c_is_one_line_and_endless_sizes_are_refused(tmp_path):
 
     out = tmp_path / "set.json"
     proc = subprocess.Popen([sys.executable, "-m", "ex2_gym.scene_cli", "episodes", "test", "--per-scene", "10000",
-                             "-o", str(out)], stderr=subprocess.PIPE, text=True)
+                             "-o", str(out)], stderr=subprocess.PIPE, text=True, preexec_fn=terminal_sigint)
     time.sleep(4)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
