@@ -601,5 +601,4 @@ def test_the_committed_board_is_generated_from_its_results(tmp_path):
 #: scores (issue 43): their Table II and III cells are not yet tied to per-episode values. Each
 #: leaves this list when ``REPLAY=<row> benchmark/make_board.sh`` publishes it again.
 SPEECH_NOT_PER_EPISODE: frozenset[str] = frozenset({
-    "ex2+transformer-L1-scaled-warmup-test-216", "ex2+transformer-L2-scaled-warmup-test-216",
-    "ex2+transformer-L3-coco-epochs-test-216"})
+    "ex2+transformer-L2-scaled-warmup-test-216", "ex2+transformer-L3-coco-epochs-test-216"})
