@@ -24,9 +24,17 @@ Each step:
    so the next search plans around it.
 
 An episode starts with one 360° scan. When no frontier is reachable (the house is mapped, or
-the map is wrong), the agent falls back to the bump control's rule (forward until a
-collision, then a random turn) and searches again after each turn. Deterministic for a seed:
-the generator seeded in ``reset`` only draws those fallback turns.
+the map is wrong), the agent recovers in one of two ways (``recovery``):
+
+- ``bump`` (the default, the board's ``frontier`` rows): the bump control's rule (forward until
+  a collision, then a random turn), searching again after each turn;
+- ``reset``: the costmap reset of ROS's navigation stack (its ``clear_costmap`` recovery): the map
+  is forgotten and a new 360° scan starts a fresh one. Under the noisy setting
+  (``ex2_gym.sim.noise``) the odometry drifts without bound, so a map built on it soon holds
+  walls in the wrong place that close every path to a frontier; a fresh map is consistent again
+  for a while. In a world without noise it only matters once the house is mapped.
+
+Deterministic for a seed: the generator seeded in ``reset`` only draws the bump rule's turns.
 """
 
 from __future__ import annotations
@@ -46,6 +54,7 @@ UNKNOWN, FREE, OCCUPIED = 0, 1, 2
 TURN: Final[float] = math.radians(15.0)
 WAYPOINT_CELLS: Final[int] = 4  # the waypoint followed is this many cells along the path
 SCAN_STEPS: Final[int] = 24  # the first 360° scan, in 15° turns
+RECOVERIES: Final[tuple[str, ...]] = ("bump", "reset")  # when no frontier is reachable (module docstring)
 
 
 @njit(cache=True, nogil=True)
@@ -139,10 +148,14 @@ def _nearest_frontier(grid: np.ndarray, blocked: np.ndarray, si: int, sj: int, m
 class FrontierAgent:
     """The frontier planner (module docstring). ``hfov`` (degrees) and ``camera_height`` (m)
     are the camera's, the env's defaults unless the run changes them; ``body_radius`` (m) sets
-    how far paths keep from obstacles."""
+    how far paths keep from obstacles; ``recovery`` (``bump`` or ``reset``) what it does when no
+    frontier is reachable (module docstring)."""
 
     def __init__(self, hfov: float = 90.0, camera_height: float = 1.25, body_radius: float = 0.18,
-                 body_height: float = 1.5) -> None:
+                 body_height: float = 1.5, recovery: str = "bump") -> None:
+        if recovery not in RECOVERIES:
+            raise ValueError(f"recovery={recovery!r}: expected one of {', '.join(RECOVERIES)}")
+        self.recovery = recovery
         for name, value, lo, hi in (("hfov", hfov, 0.0, 180.0), ("camera_height", camera_height, 0.0, 3.0),
                                     ("body_radius", body_radius, 0.0, 1.0), ("body_height", body_height, 0.0, 3.0)):
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo < value < hi:
@@ -258,7 +271,12 @@ class FrontierAgent:
             action = self._turns.pop()
         else:
             path = self.plan(pose)
-            if len(path) == 0:  # nothing left to reach: the bump rule until a frontier appears
+            if len(path) == 0 and self.recovery == "reset":  # forget the map, scan afresh
+                self.grid = np.zeros((0, 0), dtype=np.uint8)
+                self._blocked = None
+                self._turns = [LEFT] * (SCAN_STEPS - 1)
+                action = LEFT
+            elif len(path) == 0:  # nothing left to reach: the bump rule until a frontier appears
                 if collided:
                     side = LEFT if self._rng.random() < 0.5 else RIGHT
                     self._turns = [side] * int(self._rng.integers(1, SCAN_STEPS // 2 + 1))
@@ -282,6 +300,8 @@ class FrontierAgent:
 
 
 def make_agent(hfov: float = 90.0, camera_height: float = 1.25, body_radius: float = 0.18,
-               body_height: float = 1.5) -> FrontierAgent:
-    """The frontier planner; the arguments are the camera's and the body's (the env's defaults)."""
-    return FrontierAgent(hfov=hfov, camera_height=camera_height, body_radius=body_radius, body_height=body_height)
+               body_height: float = 1.5, recovery: str = "bump") -> FrontierAgent:
+    """The frontier planner; the arguments are the camera's and the body's (the env's defaults),
+    and its ``recovery`` when no frontier is reachable (``--agent-option recovery=reset``)."""
+    return FrontierAgent(hfov=hfov, camera_height=camera_height, body_radius=body_radius, body_height=body_height,
+                         recovery=recovery)

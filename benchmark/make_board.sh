@@ -70,3 +70,13 @@ row "ex2-novelty+transformer-L2" --agent baselines.ex2 --agent-option checkpoint
 for cap in oracle noun_list constant; do
   row "frontier+$cap" --agent baselines.frontier --captioner "baselines.captioners.$cap"
 done
+# The noisy track (issue 46): the exploration field's noisy setting (ex2_gym.sim.noise, the LoCoBot
+# actuation, depth and pose noise), a track of its own, never ranked against the rows above.
+NOISE=(--noise locobot)
+row random-noisy --agent baselines.random "${NOISE[@]}"
+row bump-noisy --agent baselines.controls:bump "${NOISE[@]}"
+row frontier-noisy --agent baselines.frontier "${NOISE[@]}"
+# the planner with the map-reset recovery (baselines/frontier.py: recovery), for drift's false walls
+row frontier-reset-noisy --agent baselines.frontier --agent-option recovery=reset "${NOISE[@]}"
+row coverage-noisy --agent baselines.coverage "${NOISE[@]}"
+row ex2-noisy --agent baselines.ex2 "${NOISE[@]}"

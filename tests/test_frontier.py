@@ -67,11 +67,37 @@ def test_a_path_turns_toward_its_waypoint():
     assert agent._toward(np.array([5.05, 5.05, math.pi / 2]), path_left[:, ::-1]) == RIGHT
 
 
+def _boxed_in(recovery: str) -> tuple[FrontierAgent, dict, dict]:
+    """An agent after its scan inside a 1 m box (walls 0.5 m away all round): no frontier."""
+    agent = FrontierAgent(recovery=recovery)
+    agent.reset(0)
+    obs = {"depth": _wall_depth(0.5), "rgb": np.zeros((64, 64, 3), np.uint8)}
+    for k in range(SCAN_STEPS):
+        agent.act(obs, {"pose": np.array([0.0, 0.0, k * math.radians(15)]), "collision": False})
+    info = {"pose": np.array([0.0, 0.0, 0.0]), "collision": False}
+    assert len(agent.plan(info["pose"])) == 0
+    return agent, obs, info
+
+
+def test_with_no_frontier_left_it_recovers_by_the_bump_rule_or_by_forgetting_its_map():
+    agent, obs, info = _boxed_in("bump")
+    assert agent.act(obs, info) == FORWARD  # the bump rule: forward until a collision
+    assert (agent.grid == OCCUPIED).any()  # the map is kept
+
+    agent, obs, info = _boxed_in("reset")
+    assert agent.act(obs, info) == LEFT and agent.grid.size == 0  # the map forgotten ...
+    actions = [agent.act(obs, info) for _ in range(SCAN_STEPS - 1)]
+    assert actions == [LEFT] * (SCAN_STEPS - 1)  # ... and a new 360° scan
+    assert (agent.grid == OCCUPIED).any()  # a fresh map, of what that scan saw
+
+
 def test_bad_camera_arguments_are_refused():
     with pytest.raises(ValueError, match="hfov=0"):
         FrontierAgent(hfov=0)
     with pytest.raises(ValueError, match="body_radius"):
         FrontierAgent(body_radius=-1)
+    with pytest.raises(ValueError, match="recovery='rest'.*bump, reset"):
+        FrontierAgent(recovery="rest")
 
 
 @pytest.mark.slow
