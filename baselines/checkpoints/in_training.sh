@@ -70,6 +70,7 @@ copy() {  # copy FROM TO: the folder's files, less what is recomputed or half-wr
     while IFS= read -r -d '' f; do
       case "$f" in
         ./evals/*) continue ;;  # a policy run's evaluated snapshots (7 MB each) stay here; its eval.csv travels
+        ./quality-*.json) continue ;;  # held-out evaluations (ex2-captions evaluate): kept in benchmark/captioners/
         ./checkpoint/curiosity.pt) continue ;;  # packed with ppo.pt, below
         ./checkpoint/ppo.pt)  # a policy run's state: float16, no Adam moments, no φ (ex2-train pack; 6.4 MB for eX²)
           if ! ex2-train pack "$1/checkpoint" "$2/checkpoint" >&2; then
