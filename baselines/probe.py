@@ -2,7 +2,10 @@
 run's calibrated η; the penalty of Eq. 9 left out) of the control agents' transitions under the
 run's forward model, frozen, split by action and collision. Run on a checkpoint of ``ex2-train``:
 
-    python -m baselines.probe runs/v3-ex2-rgbd [--houses val/00,val/03,val/06] [--steps 300]
+    python -m baselines.probe runs/v3-ex2-rgbd [--houses val/00,val/03,val/06] [--steps 300] [-o probe.json]
+
+``-o`` keeps the table with what it was measured on (the run, its step, the houses, the steps),
+so that a figure quoted from it has its file (``benchmark/probe/``).
 
 A policy trained on this reward drifts towards the behaviour with the highest figure, so the
 table says which behaviours the run is being pushed to (issue #9: alternate and spin above
@@ -77,22 +80,49 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run", type=Path, help="an ex2-train run folder (with checkpoint/curiosity.pt)")
     parser.add_argument("--houses", default="val/00,val/03,val/06", help="comma-separated scenes")
     parser.add_argument("--steps", type=int, default=300, help="steps per house and agent")
+    parser.add_argument("-o", "--out", type=Path, help="also write the table, with what it was measured on, as JSON")
     args = parser.parse_args(argv)
     if not (args.run / "checkpoint" / "curiosity.pt").is_file() or not (args.run / "run.json").is_file():
         parser.error(f"{args.run}: not an ex2-train run folder with a checkpoint (checkpoint/curiosity.pt, run.json)")
     if args.steps < 1:
         parser.error(f"--steps {args.steps}: expected at least 1")
+    if args.out is not None:
+        from ex2_gym.paths import output_file_problem
+
+        problem = output_file_problem(args.out, "-o")
+        if problem:
+            parser.error(problem)
     import torch
 
     torch.set_num_threads(1)
-    table = probe(args.run, [h for h in args.houses.split(",") if h], args.steps)
+    houses = [h for h in args.houses.split(",") if h]
+    table = probe(args.run, houses, args.steps)
     print("| agent | reward per step | forward, moved | forward, collided | turn | collisions |")
     print("|---|---|---|---|---|---|")
     for spec, row in table.items():
         print(f"| {spec} | {row['all']:.4f} | {row['forward_moved']:.4f} | {row['forward_collided']:.4f} | "
               f"{row['turn']:.4f} | {row['collisions']:.0f} |")
+    if args.out is not None:
+        from ex2_gym.metrics.speech_records import write_json
+
+        meta = json.loads((args.run / "run.json").read_text())
+        write_json({"run": args.run.name, "args": meta.get("args", {}), "step": _step(args.run), "houses": houses,
+                    "steps": args.steps,  # an agent with no such step: null (NaN in the printed table)
+                    "probe": {spec: {k: None if v != v else v for k, v in row.items()} for spec, row in table.items()}},
+                   args.out)
+        print(f"wrote {args.out}")
     return 0
 
+
+def _step(run: Path) -> int | None:
+    """The training step of the run's checkpoint (``num_timesteps`` in ``checkpoint/ppo.pt``)."""
+    import torch
+
+    try:
+        state = torch.load(run / "checkpoint" / "ppo.pt", map_location="cpu", weights_only=True)
+        return int(state["num_timesteps"])
+    except (OSError, KeyError, TypeError, ValueError, RuntimeError):
+        return None
 
 if __name__ == "__main__":
     sys.exit(main())

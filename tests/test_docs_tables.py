@@ -70,3 +70,21 @@ def test_a_marker_that_names_no_row_or_column_is_an_error_naming_the_file(tmp_pa
         assert tool.main(["--check", "--checkout", str(copy)]) == 2
         err = capsys.readouterr().err
         assert "docs/results.md" in err and said in err, err
+
+
+def test_the_probe_figures_quoted_in_the_results_page_are_its_committed_file():
+    """docs/results.md quotes ``python -m baselines.probe -o``'s file for what the reward pays for
+    (issue 43: a stated figure has its file)."""
+    import json
+    import re
+
+    text = (ROOT / "docs" / "results.md").read_text()
+    found = re.search(r"`(benchmark/probe/[\w.-]+\.json)`\), a\s+step of the alternate control earns (\S+), spin "
+                      r"(\S+), the bump control (\S+) and random\s+(\S+), and a forward step that collides earns "
+                      r"less than one that moves \((\S+) against\s+(\S+) for random\)", text)
+    assert found, "the probe sentence of docs/results.md changed: update this test with it"
+    probe = json.loads((ROOT / found.group(1)).read_text())["probe"]
+    quoted = [float(x.rstrip(",")) for x in found.groups()[1:]]
+    assert quoted == [round(probe[a]["all"], 4) for a in ("baselines.controls:alternate", "baselines.controls:spin",
+                                                           "baselines.controls:bump", "baselines.random")] + [
+        round(probe["baselines.random"]["forward_collided"], 4), round(probe["baselines.random"]["forward_moved"], 4)]

@@ -96,7 +96,7 @@ def test_bad_camera_arguments_are_refused():
         FrontierAgent(hfov=0)
     with pytest.raises(ValueError, match="body_radius"):
         FrontierAgent(body_radius=-1)
-    with pytest.raises(ValueError, match="recovery='rest'.*bump, reset"):
+    with pytest.raises(ValueError, match=r"recovery='rest'.*bump, reset"):
         FrontierAgent(recovery="rest")
 
 

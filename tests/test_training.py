@@ -36,6 +36,12 @@ def test_train_smoke_then_resume(tmp_path):
     table = probe(out, ["val/00"], steps=6, agents=("baselines.controls:spin", "baselines.controls:bump"))
     assert table["baselines.controls:spin"]["turn"] > 0 and np.isnan(table["baselines.controls:spin"]["forward_moved"])
     assert table["baselines.controls:bump"]["forward_moved"] > 0
+    from baselines.probe import main as probe_main
+
+    assert probe_main([str(out), "--houses", "val/00", "--steps", "6", "-o", str(tmp_path / "probe.json")]) == 0
+    kept = json.loads((tmp_path / "probe.json").read_text())  # valid JSON: no step of a kind is null, not NaN
+    assert kept["step"] == 384 and kept["houses"] == ["val/00"] and kept["steps"] == 6
+    assert kept["probe"]["baselines.controls:spin"]["forward_moved"] is None
     from baselines.policy import PolicyAgent
 
     meta = json.loads((tmp_path / "p.json").read_text())
