@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, Final, SupportsFloat
+from typing import Annotated, Any, Final, Literal, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from pydantic import AfterValidator, BeforeValidator, Field
 
 from ex2_gym.scenes import load_scene, resolve_scene_names
+from ex2_gym.schema import Arguments, check_arguments, from_numpy
 from ex2_gym.sim import MAX_DEPTH, Action, AgentConfig, CameraConfig, Simulator
 from ex2_gym.taxonomy import NUM_CATEGORIES, PALETTE, SPEAKER_CATEGORIES, speaker_category_indices
 
@@ -18,6 +20,52 @@ SENSORS: Final[tuple[str, ...]] = ("rgb", "depth", "semantic", "instance")
 #: The most visible instances the info dict lists (``max_visible``).
 MAX_VISIBLE: Final[int] = 4096
 REWARDS: Final[tuple[str | None, ...]] = (None, "coverage")
+
+
+def _names(what: str, example: str, allowed: str = "") -> BeforeValidator:
+    """A sequence of names read as a tuple; one string (``"rgb"``) is refused, not split."""
+    def check(value: Any) -> Any:
+        if isinstance(value, str):
+            raise ValueError(f"a sequence of {what} such as {example}, not one string{allowed}")
+        if isinstance(value, Sequence) and not isinstance(value, (bytes, bytearray)):
+            return tuple(value)
+        return value
+    return BeforeValidator(check)
+
+
+def _scene_format(value: str | None) -> str | None:
+    from ex2_gym.scenes.loaders import FORMATS
+
+    if value is not None and value not in FORMATS:
+        raise ValueError(f"None (detected from the files) or one of {', '.join(FORMATS)}")
+    return value
+
+
+Pixels = Annotated[int, BeforeValidator(from_numpy), Field(ge=8, le=2048,
+                                                           description="an integer number of pixels in 8..2048")]
+
+
+class EnvArguments(Arguments):
+    """The env's keyword arguments besides the scene, the agent and the noise (the schema layer,
+    :mod:`ex2_gym.schema`): each refused with its key, its value and what it allows."""
+
+    width: Pixels = 128
+    height: Pixels = 128
+    hfov: Annotated[float, BeforeValidator(from_numpy), Field(
+        gt=0, lt=180, description="a horizontal field of view in degrees, 0 < hfov < 180")] = 90.0
+    sensors: Annotated[tuple[Literal["rgb", "depth", "semantic", "instance"], ...],
+                       _names("names", "('rgb', 'depth')", f"; allowed: {SENSORS}"),
+                       Field(min_length=1, description=f"a non-empty subset of {SENSORS}")] = ("rgb", "depth")
+    reward: Annotated[Literal["coverage"] | None, Field(description=f"one of {REWARDS}")] = None
+    render_mode: Annotated[Literal["rgb_array"] | None, Field(description="None or 'rgb_array'")] = None
+    max_visible: Annotated[int, BeforeValidator(from_numpy), Field(
+        ge=1, le=MAX_VISIBLE, description=f"a whole number of instances from 1 to {MAX_VISIBLE} (the info dict "
+                                          "holds that many of the largest visible; default 32)")] = 32
+    speaker_categories: Annotated[tuple[str, ...], _names("mpcat40 names", "('chair', 'bed')"),
+                                  Field(description="a sequence of mpcat40 names such as ('chair', 'bed')")
+                                  ] = SPEAKER_CATEGORIES
+    format: Annotated[str | None, AfterValidator(_scene_format), Field(
+        description="None (detected from the files) or a scene format name")] = None
 _PALETTE = np.asarray(PALETTE, dtype=np.uint8)
 
 
@@ -130,55 +178,30 @@ class ExploreExplainEnv(gym.Env[dict[str, np.ndarray], int]):
 
         self.noise = preset(noise)  # raises naming the presets
         names = _scene_arg(scene)
-        from ex2_gym.scenes.loaders import FORMATS, LoadOptions
+        from ex2_gym.scenes.loaders import LoadOptions
 
-        if format is not None and format not in FORMATS:  # before any scene loads, whatever the scene names
-            raise ValueError(f"format={format!r}: expected None (detected from the files) or one of "
-                             f"{', '.join(FORMATS)}")
-
+        args = check_arguments(EnvArguments, {  # before any scene loads, whatever the scene names
+            "width": width, "height": height, "hfov": hfov, "sensors": sensors, "reward": reward,
+            "render_mode": render_mode, "max_visible": max_visible, "speaker_categories": speaker_categories,
+            "format": format})
         LoadOptions(**(scene_options or {}))  # raises on unknown options before any scene loads
-        self.scene_format = format
+        self.scene_format = args.format
         self.scene_options: tuple[tuple[str, Any], ...] = tuple(sorted((scene_options or {}).items()))
-        self.scene_names: tuple[str, ...] = tuple(n for s in names for n in resolve_scene_names(s, format))
-        for key, value in (("width", width), ("height", height)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 8 <= value <= 2048:
-                raise ValueError(f"{key}={value!r}: expected an integer number of pixels in 8..2048")
-        if isinstance(hfov, (bool, np.bool_)) or not isinstance(hfov, (int, float, np.integer, np.floating)) \
-                or not math.isfinite(hfov) or not 0 < hfov < 180:
-            raise ValueError(f"hfov={hfov!r}: expected a horizontal field of view in degrees, 0 < hfov < 180")
-        if isinstance(sensors, str):
-            raise ValueError(f"sensors={sensors!r}: expected a sequence of names such as ('rgb', 'depth'), "
-                             f"not one string; allowed: {SENSORS}")
-        if isinstance(speaker_categories, str):
-            raise ValueError(f"speaker_categories={speaker_categories!r}: expected a sequence of mpcat40 names "
-                             "such as ('chair', 'bed'), not one string")
-        if not isinstance(sensors, Sequence) or isinstance(sensors, (bytes, bytearray)):
-            raise ValueError(f"sensors={sensors!r}: expected a non-empty subset of {SENSORS}")
-        if not isinstance(speaker_categories, Sequence):
-            raise ValueError(f"speaker_categories={speaker_categories!r}: expected a sequence of mpcat40 names "
-                             "such as ('chair', 'bed')")
-        unknown = [s for s in sensors if s not in SENSORS]
-        if unknown or not sensors:
-            raise ValueError(f"sensors={list(sensors)!r}: expected a non-empty subset of {SENSORS}")
-        if reward not in REWARDS:
-            raise ValueError(f"reward={reward!r}: expected one of {REWARDS}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode={render_mode!r}: expected None or 'rgb_array'")
-        if isinstance(max_visible, bool) or not isinstance(max_visible, (int, np.integer)) or \
-                not 1 <= max_visible <= MAX_VISIBLE:
-            raise ValueError(f"max_visible={max_visible!r}: expected a whole number of instances from 1 to "
-                             f"{MAX_VISIBLE} (the info dict holds that many of the largest visible; default 32)")
-        self.camera = CameraConfig(int(width), int(height), math.radians(float(hfov)))
+        self.scene_names: tuple[str, ...] = tuple(n for s in names for n in resolve_scene_names(s, args.format))
+        self.camera = CameraConfig(args.width, args.height, math.radians(args.hfov))
         if agent is not None and not isinstance(agent, AgentConfig):
             raise TypeError(f"agent={agent!r:.60}: expected an ex2_gym.sim.AgentConfig, e.g. "
                             "agent=AgentConfig(forward_step=0.25, body_radius=0.18)")
         self.agent = agent or AgentConfig()
-        self.sensors = tuple(dict.fromkeys(sensors))
-        self.reward_type = reward
-        self.render_mode = render_mode
-        self.max_visible = int(max_visible)
+        self.sensors: tuple[str, ...] = tuple(dict.fromkeys(args.sensors))
+        self.reward_type = args.reward
+        self.render_mode = args.render_mode
+        self.max_visible = args.max_visible
         self._speaker = np.zeros(NUM_CATEGORIES, dtype=bool)
-        self._speaker[list(speaker_category_indices(tuple(speaker_categories)))] = True
+        try:
+            self._speaker[list(speaker_category_indices(args.speaker_categories))] = True
+        except ValueError as exc:
+            raise ValueError(f"speaker_categories={list(args.speaker_categories)!r:.80}: {exc}") from None
 
         h, w = self.camera.height, self.camera.width
         all_spaces: dict[str, spaces.Box] = {

@@ -21,6 +21,7 @@ from typing import Annotated, Any, Final, TypeVar
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
 
 __all__ = [
+    "Arguments",
     "Count",
     "Document",
     "Finite",
@@ -30,6 +31,8 @@ __all__ = [
     "Positive",
     "Text",
     "as_tuple",
+    "check_arguments",
+    "from_numpy",
     "json_type",
     "load_weights",
     "one_of",
@@ -86,7 +89,48 @@ def as_tuple(value: Any) -> Any:
     return tuple(value) if isinstance(value, list) else value
 
 
+def from_numpy(value: Any) -> Any:
+    """A numpy scalar as the Python value it holds (``np.float32(90)`` -> ``90.0``), else
+    ``value``; use as ``BeforeValidator(from_numpy)`` on an argument a caller may compute with
+    numpy (a strict field refuses numpy's scalar types)."""
+    import numpy as np
+
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    return value
+
+
+class Arguments(BaseModel):
+    """The keyword arguments of a Python API (the env's), checked as strictly as a file: no
+    ``True`` for a number, no ``2.5`` for an integer, no NaN; unknown keys refused. Each field's
+    ``description`` says what it expects, in the words of :func:`check_arguments`' errors."""
+
+    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False, frozen=True)
+
+
 M = TypeVar("M", bound=BaseModel)
+A = TypeVar("A", bound=Arguments)
+
+
+def check_arguments(model: type[A], values: dict[str, Any]) -> A:
+    """``values`` checked against ``model``; raises ``ValueError("<key>=<value>: expected
+    <what>")`` for the first bad one, ``<what>`` being the field's ``description`` (or, for a
+    field's own validator, its message)."""
+    try:
+        return model.model_validate(values)
+    except ValidationError as exc:
+        first = exc.errors(include_url=False)[0]
+        key = str(first["loc"][0]) if first["loc"] else ""
+        field = model.model_fields.get(key)
+        if first["type"] == "value_error" or field is None or not field.description:
+            expected = _expected(first)
+        else:
+            expected = field.description
+        raise ValueError(f"{key}={values.get(key)!r:.80}: expected {expected}") from None
 E = TypeVar("E", bound=Exception)
 
 

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import math
 import pickle
 import warnings
 
@@ -252,7 +253,12 @@ def test_modalities_keep_the_right_channels(modality, channels):
     ({"sensors": "rgb"}, "not one string"),
     ({"speaker_categories": "chair"}, "not one string"),
     ({"hfov": True}, "hfov=True"),
+    ({"width": True}, "width=True: expected an integer number of pixels"),
     ({"max_visible": 2.5}, "max_visible=2.5"),
+    ({"max_visible": 10**8}, "max_visible=100000000: expected a whole number of instances from 1 to 4096"),
+    ({"sensors": []}, r"sensors=\[\]: expected a non-empty subset"),
+    ({"speaker_categories": ["spaceship"]}, r"speaker_categories=\['spaceship'\]: unknown mpcat40 category"),
+    ({"speaker_categories": [3]}, r"speaker_categories=\[3\]: expected a sequence of mpcat40 names"),
     ({"scene": ""}, "scene='': an empty name"),
     ({"scene": None}, "scene=None: expected a house name"),
     ({"scene": ["test/00", 3]}, "expected a house name"),
@@ -262,6 +268,13 @@ def test_modalities_keep_the_right_channels(modality, channels):
 def test_unclear_env_arguments_get_named_errors(kwargs, message):
     with pytest.raises(ValueError, match=message):
         gym.make("ExploreExplain-v0", **({"scene": "test/00"} | kwargs))
+
+
+def test_numpy_numbers_are_numbers_to_the_env():
+    env = ExploreExplainEnv(scene="test/00", width=np.int64(16), height=np.int32(24), hfov=np.float32(60),
+                            max_visible=np.int16(8))
+    assert (env.camera.width, env.camera.height, env.max_visible) == (16, 24, 8)
+    assert env.camera.hfov == pytest.approx(math.radians(60))
 
 
 @pytest.mark.parametrize("kwargs", [{"camera_height": 50}, {"forward_step": -1}, {"body_radius": 5},
