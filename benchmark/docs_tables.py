@@ -40,6 +40,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ex2_gym.evaluation.report import cell
+
 CHECKOUT = Path(__file__).resolve().parents[1]
 MARK = re.compile(r"<!-- results-table (?P<args>.*?)-->\n(?P<head>\|[^\n]*\n\|[^\n]*\n)(?P<body>.*?)"
                   r"<!-- /results-table -->", re.S)
@@ -69,19 +71,8 @@ def _digits(measure: str) -> tuple[float, int]:
     return (1.0, 2) if "surprisal" in measure else (1.0, 1)
 
 
-def _number(x: float, digits: int, signed: bool = False) -> str:
-    text = f"{x:+.{digits}f}" if signed else f"{x:.{digits}f}"
-    return text.replace("-", "−") if signed else text
-
-
 def _cell(summary: dict[str, Any] | None, measure: str, signed: bool = False) -> str:
-    scale, digits = _digits(measure)
-    if summary is None or summary.get("mean") is None:
-        return "–"
-    text = _number(summary["mean"] * scale, digits, signed)
-    if summary.get("ci95") is not None:
-        text += f" ± {summary['ci95'] * scale:.{digits}f}"
-    return text
+    return cell(summary, *_digits(measure), signed=signed)
 
 
 def _summary(results: dict[str, Any], measure: str, where: str) -> dict[str, Any] | None:

@@ -75,11 +75,14 @@ def score_records(name: str, records: list[dict[str, Any]], track: str = "standa
             "area_curve": area_curve(records)} | ({"noise": first["noise"]} if first.get("noise") else {})
 
 
-def cell(s: dict[str, Any] | None, scale: float = 1.0, digits: int = 2) -> str:
-    if s is None or s["mean"] is None:
+def cell(s: dict[str, Any] | None, scale: float = 1.0, digits: int = 2, signed: bool = False) -> str:
+    """A summary ``{"mean", "ci95"}`` as ``mean ± ci95`` (times ``scale``, ``digits`` decimals;
+    ``signed``: the mean with its sign, a minus as −); ``–`` without a mean."""
+    if s is None or s.get("mean") is None:
         return "–"
-    ci = f" ± {s['ci95'] * scale:.{digits}f}" if s["ci95"] is not None else ""
-    return f"{s['mean'] * scale:.{digits}f}{ci}"
+    ci = f" ± {s['ci95'] * scale:.{digits}f}" if s.get("ci95") is not None else ""
+    mean = f"{s['mean'] * scale:+.{digits}f}".replace("-", "−") if signed else f"{s['mean'] * scale:.{digits}f}"
+    return f"{mean}{ci}"
 
 
 TABLE_HEAD: Final[str] = ("| agent | area seen (m²) ↑ | coverage ratio (%) | area at 100 / 250 / 500 steps (m²) | "
