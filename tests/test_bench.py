@@ -280,6 +280,8 @@ def test_bad_cli_inputs_are_one_line_errors(tmp_path, monkeypatch, capsys):
          "the speaker would never decide in the set's"),
         (["--agent", "baselines.random", "--device", "gpu0", "--out", str(tmp_path / "o")],
          "--device 'gpu0': expected auto, cpu, cuda or cuda:N"),
+        (["--agent", "baselines.random", "--step-timeout", "inf", "--out", str(tmp_path / "o")],
+         "--step-timeout inf: expected seconds from 0 to 1,000,000 (0: no limit)"),
         (["--agent", "badpkg.in_workers", "--episodes", "2", "--workers", "2", "--batch", "1",
           "--out", str(tmp_path / "w")],
          "a worker could not start: AgentLoadError: --agent 'badpkg.in_workers': make_agent(**{}) raised "

@@ -154,6 +154,9 @@ TAMPERED = [
     ("newer format", lambda d: d.update(version=2), "version 2 is newer than this ex2-gym reads"),
     ("agent name with a path", lambda d: d["agent"].update(name="../x"), "field 'agent.name' is '../x'"),
     ("no package", lambda d: d.update(package=None), "field 'package' is null; expected an object"),
+    # a claim given as null is damage, not "no claim" (that is a missing field)
+    ("null claims", lambda d: _first(d).update(claimed=None),
+     "field 'episodes[0].claimed' is null: an object of claims, not null"),
 ]
 
 

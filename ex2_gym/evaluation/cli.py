@@ -22,7 +22,7 @@ import json
 import re
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Final
 
 if TYPE_CHECKING:
     from ex2_gym.evaluation.run import RunSpec
@@ -35,6 +35,10 @@ from ex2_gym.evaluation.arguments import (
     round_robin,
     workers_problem,
 )
+
+#: The longest ``--step-timeout`` (s, about 11.6 days): the interval timer holds no more than that
+#: on every platform, and a longer wait is no limit at all (0 says so).
+MAX_STEP_TIMEOUT: Final[int] = 1_000_000
 
 
 class Terminated(KeyboardInterrupt):
@@ -107,7 +111,7 @@ def _parser() -> argparse.ArgumentParser:
                              "torch sees one), cpu, cuda or cuda:N; the renderer stays on the CPU")
     parser.add_argument("--step-timeout", type=float, default=60.0, metavar="SECONDS",
                         help="end the run when one call of the agent's act (or the captioner's describe) takes "
-                             "longer (default 60; 0: no limit)")
+                             f"longer (default 60; 0: no limit; at most {MAX_STEP_TIMEOUT:,})")
     parser.add_argument("--noise", choices=("none", "locobot"), default="none",
                         help="the noisy setting (ex2_gym.sim.noise): actuation, depth and pose noise of the "
                              "LoCoBot preset, seeded from each episode; its rows are the board's noisy track")
@@ -132,8 +136,9 @@ def _check_counts(args: argparse.Namespace) -> None:
         raise UsageError(f"--speaker-period {args.speaker_period}: expected a positive number of steps")
     if args.episodes is not None and args.episodes < 1:
         raise UsageError(f"--episodes {args.episodes}: expected at least 1")
-    if not args.step_timeout >= 0:  # NaN too
-        raise UsageError(f"--step-timeout {args.step_timeout}: expected seconds >= 0 (0: no limit)")
+    if not 0 <= args.step_timeout <= MAX_STEP_TIMEOUT:  # NaN and inf too
+        raise UsageError(f"--step-timeout {args.step_timeout}: expected seconds from 0 to {MAX_STEP_TIMEOUT:,} "
+                         "(0: no limit)")
     if args.name is not None and not SAFE_NAME.fullmatch(args.name):
         raise UsageError(f"--name {args.name!r}: use letters, digits, '.', '_', '-' and '+' only (it names files), "
                          "e.g. --name my-agent")

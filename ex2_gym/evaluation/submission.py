@@ -36,7 +36,7 @@ import zlib
 from pathlib import Path
 from typing import Annotated, Any, Final, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, ValidationInfo, field_validator
 
 from ex2_gym.evaluation.episodes import Episode
 from ex2_gym.schema import Document, Positive, Text, json_type, validate
@@ -197,6 +197,16 @@ class SubmittedEpisode(Document):
     actions: str
     captions: list[SubmittedCaption] | None = None
     claimed: dict[str, Any] | None = None
+
+    @field_validator("captions", "claimed", mode="before")
+    @classmethod
+    def _given_is_not_null(cls, value: Any, info: ValidationInfo) -> Any:
+        """An optional field is left out when it has nothing: one given as null is damage (a
+        claim that no replay could check, yet read as a claim)."""
+        if value is None:
+            what = "a list of captions" if info.field_name == "captions" else "an object of claims"
+            raise ValueError(f"{what}, not null (leave the field out when there is none)")
+        return value
 
 
 class SubmittedSet(Document):
