@@ -11,6 +11,9 @@ raised as the reader's own error class, never as pydantic's.
 
 What a document must agree with outside itself (a checksum, the episode set a submission names,
 a replay) stays in the reader, after :func:`validate`.
+
+A Python API's keyword arguments (the env's) are checked the same way: an :class:`Arguments`
+model and :func:`check_arguments`, whose error is ``<key>=<value>: expected <what>``.
 """
 
 from __future__ import annotations
@@ -131,6 +134,8 @@ def check_arguments(model: type[A], values: dict[str, Any]) -> A:
         else:
             expected = field.description
         raise ValueError(f"{key}={values.get(key)!r:.80}: expected {expected}") from None
+
+
 E = TypeVar("E", bound=Exception)
 
 
