@@ -124,5 +124,6 @@ def _step(run: Path) -> int | None:
     except (OSError, KeyError, TypeError, ValueError, RuntimeError):
         return None
 
+
 if __name__ == "__main__":
     sys.exit(main())

@@ -47,25 +47,28 @@ Pixels = Annotated[int, BeforeValidator(from_numpy), Field(ge=8, le=2048,
 
 class EnvArguments(Arguments):
     """The env's keyword arguments besides the scene, the agent and the noise (the schema layer,
-    :mod:`ex2_gym.schema`): each refused with its key, its value and what it allows."""
+    :mod:`ex2_gym.schema`): each refused with its key, its value and what it allows. Every field is
+    required: the defaults are ``ExploreExplainEnv.__init__``'s, which passes them all."""
 
-    width: Pixels = 128
-    height: Pixels = 128
+    width: Pixels
+    height: Pixels
     hfov: Annotated[float, BeforeValidator(from_numpy), Field(
-        gt=0, lt=180, description="a horizontal field of view in degrees, 0 < hfov < 180")] = 90.0
+        gt=0, lt=180, description="a horizontal field of view in degrees, 0 < hfov < 180")]
     sensors: Annotated[tuple[Literal["rgb", "depth", "semantic", "instance"], ...],
                        _names("names", "('rgb', 'depth')", f"; allowed: {SENSORS}"),
-                       Field(min_length=1, description=f"a non-empty subset of {SENSORS}")] = ("rgb", "depth")
-    reward: Annotated[Literal["coverage"] | None, Field(description=f"one of {REWARDS}")] = None
-    render_mode: Annotated[Literal["rgb_array"] | None, Field(description="None or 'rgb_array'")] = None
+                       Field(min_length=1, description=f"a non-empty subset of {SENSORS}")]
+    reward: Annotated[Literal["coverage"] | None, Field(description=f"one of {REWARDS}")]
+    render_mode: Annotated[Literal["rgb_array"] | None, Field(description="None or 'rgb_array'")]
     max_visible: Annotated[int, BeforeValidator(from_numpy), Field(
         ge=1, le=MAX_VISIBLE, description=f"a whole number of instances from 1 to {MAX_VISIBLE} (the info dict "
-                                          "holds that many of the largest visible; default 32)")] = 32
+                                          "holds that many of the largest visible; default 32)")]
     speaker_categories: Annotated[tuple[str, ...], _names("mpcat40 names", "('chair', 'bed')"),
                                   Field(description="a sequence of mpcat40 names such as ('chair', 'bed')")
-                                  ] = SPEAKER_CATEGORIES
+                                  ]
     format: Annotated[str | None, AfterValidator(_scene_format), Field(
-        description="None (detected from the files) or a scene format name")] = None
+        description="None (detected from the files) or a scene format name")]
+
+
 _PALETTE = np.asarray(PALETTE, dtype=np.uint8)
 
 
