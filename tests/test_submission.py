@@ -581,10 +581,7 @@ def test_the_committed_board_is_generated_from_its_results(tmp_path):
         speech = doc.get("speech")
         if speech is None:
             continue
-        if "per_episode" not in speech:  # scored before results held per-episode speech: replay it
-            assert f.stem in SPEECH_NOT_PER_EPISODE, f"{f.name}: no per-episode speech scores; replay and publish it"
-            continue
-        assert f.stem not in SPEECH_NOT_PER_EPISODE, f"{f.name} was replayed: take it off SPEECH_NOT_PER_EPISODE"
+        assert "per_episode" in speech, f"{f.name}: no per-episode speech scores; replay its submission and publish it"
         assert speech["per_episode"]["episodes"] == [p["episode"] for p in doc["per_episode"]], f.name
         assert speech["per_episode"]["columns"].keys() == speech["columns"].keys(), f.name
         for col, cells in speech["columns"].items():  # every Table II and III cell
@@ -598,10 +595,3 @@ def test_the_committed_board_is_generated_from_its_results(tmp_path):
                         (f.name, col, key)
                     again = mean_ci95(values[key])
                     assert again.ci95 == pytest.approx(cell["ci95"], rel=1e-4, abs=1e-6), (f.name, col, key)
-
-
-#: Captioned board rows whose results were scored before results files held each episode's speech
-#: scores (issue 43): their Table II and III cells are not yet tied to per-episode values. Each
-#: leaves this list when ``REPLAY=<row> benchmark/make_board.sh`` publishes it again.
-SPEECH_NOT_PER_EPISODE: frozenset[str] = frozenset({
-    "ex2+transformer-L2-scaled-warmup-test-216", "ex2+transformer-L3-coco-epochs-test-216"})
