@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import subprocess
@@ -14,6 +15,7 @@ import pytest
 from ex2_gym.agents import AGENT_INFO_KEYS, agent_info
 from ex2_gym.metrics.surprisal import (
     FRESH_VIEW_AREA,
+    ReferenceModelError,
     exploration_score,
     exploration_weights,
     navigation_score,
@@ -383,3 +385,27 @@ def test_spearman_by_hand():
         spearman([1, 2, 4, 5], [5, 6, 8, 7]))
     assert spearman([1, 2], [2, 1]) is None and spearman([1, 1, 1], [1, 2, 3]) is None
 
+
+
+def test_the_reference_recipe_is_seeded_and_writes_what_the_scorer_loads(tmp_path):
+    """``train_reference`` (the recipe of the frozen reference model, shortened here to two
+    episodes of 24 steps): the same seed gives the same weights, another seed others; the
+    scorer loads them with the returned SHA-256; the manifest names the recipe as run."""
+    from ex2_gym.metrics.surprisal import ReferenceSurprisal, train_reference
+
+    digest = train_reference(tmp_path / "a.pt", episodes=2, steps=24, epochs=2, seed=3)
+    assert digest == hashlib.sha256((tmp_path / "a.pt").read_bytes()).hexdigest()
+    # (torch.save names its records after the file, so each run writes a file of the same name)
+    assert train_reference(tmp_path / "b" / "a.pt", episodes=2, steps=24, epochs=2, seed=3) == digest
+    assert train_reference(tmp_path / "c" / "a.pt", episodes=2, steps=24, epochs=2, seed=4) != digest
+    manifest = json.loads((tmp_path / "a.json").read_text())
+    assert manifest == {"version": "surprisal-ref-v1", "sha256": digest, "features_seed": 1234,
+                        "recipe": {"episodes": 2, "steps": 24, "epochs": 2, "seed": 3, "agent": "uniform random",
+                                   "houses": "train/00..train/01", "resolution": 84,
+                                   "optimizer": "Adam lr 1e-3 batch 256"},
+                        "command": "python benchmark/reference_surprisal.py"}
+    model = ReferenceSurprisal(tmp_path / "a.pt", digest)
+    frames = np.random.default_rng(0).integers(0, 256, (4, 8, 84, 84), dtype=np.uint8)
+    assert model.score(frames, np.array([0, 1, 2])).shape == (3,)
+    with pytest.raises(ReferenceModelError, match="does not match"):
+        ReferenceSurprisal(tmp_path / "c" / "a.pt", digest)

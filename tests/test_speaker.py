@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from ex2_gym.speaker import (
+    SpeakerScaleError,
     SpeakerSignals,
     decision_steps,
     make_policy,
@@ -316,3 +317,48 @@ def test_the_captions_figure_keeps_every_caption_clear_of_the_row_below(tmp_path
     top_of_row_two = max(ax.title.get_window_extent(renderer).y1 for ax in below)
     first_row_texts = texts[:3]
     assert min(t.get_window_extent(renderer).y0 for t in first_row_texts) > top_of_row_two
+
+
+def test_decision_steps_at_their_edges():
+    """A period of one step asks at every step; a run that stops short of the next multiple of
+    the period is not asked there (steps 39 with the 20-step period: only step 20)."""
+    assert decision_steps(3, period=1) == [1, 2, 3]
+    assert decision_steps(39) == [20] and decision_steps(40) == [20, 40] and decision_steps(19) == []
+
+
+def test_the_scale_is_calibrated_from_random_records_by_hand(tmp_path):
+    """``calibrate``: the factor is the target over the mean 20-step reference surprisal at the
+    decisions of the random agent's records (two records, three decisions, by hand), and
+    ``write_scale`` writes a file that reads back checked, with its checksum."""
+    from ex2_gym.speaker import _scale_document, calibrate, write_scale
+
+    meta = {"reference": "surprisal-ref-v1", "episode_set": {"name": "val", "checksum": "c"},
+            "agent": {"spec": "baselines.random", "options": {}}}
+    first = dict(meta, steps=40, surprisal=[0.5] * 20 + [1.0] * 20)  # windows: 10.0 at step 20, 20.0 at 40
+    second = dict(meta, steps=30, surprisal=[0.1] * 30)  # one decision (step 20): 2.0
+    doc = calibrate([first, second], target=0.5)
+    mean = (10.0 + 20.0 + 2.0) / 3
+    assert doc["factor"] == pytest.approx(0.5 / mean) and doc["mean_reference_s"] == pytest.approx(mean)
+    assert (doc["decisions"], doc["episodes"], doc["target"], doc["version"]) == (3, 2, 0.5, "speaker-scale-v1")
+    assert (doc["reference"], doc["episode_set"], doc["agent"]) == (meta["reference"], meta["episode_set"],
+                                                                     meta["agent"])
+    assert doc["recipe"] == ("random agent (baselines.random) on the val set, S = reference surprisal summed over "
+                             "the 20 steps before each decision; factor = 0.5 / mean S")
+    assert doc["command"] == ("ex2-bench --agent baselines.random --split val --out bench-runs/random-val && "
+                              "python benchmark/speaker_scale.py bench-runs/random-val")
+    assert calibrate([first, second])["factor"] == pytest.approx(0.333 / mean)  # the paper's random S by default
+
+    path = tmp_path / "scale.json"
+    write_scale(doc, path)
+    text = path.read_text()
+    assert text.endswith("}\n") and text.startswith('{\n "agent": {')  # sorted keys, one-space indent
+    back = _scale_document(path)
+    assert {k: v for k, v in back.items() if k != "sha256"} == doc and len(back["sha256"]) == 64
+    write_scale(doc | {"factor": 2.0}, path)  # a rewrite is read again, not served from the cache
+    assert _scale_document(path)["factor"] == 2.0
+    with pytest.raises(SpeakerScaleError, match="not found"):
+        _scale_document(tmp_path / "missing.json")
+    path.write_text(json.dumps(json.loads(path.read_text()) | {"version": "speaker-scale-v0"}))
+    _scale_document.cache_clear()  # read once per process: an edit by hand is seen by the next one
+    with pytest.raises(SpeakerScaleError, match="not an unmodified speaker-scale-v1 file"):
+        _scale_document(path)

@@ -84,10 +84,6 @@ class ReferenceSurprisal:
         self.device = device
         self._torch = torch
 
-    def features(self, frames: np.ndarray) -> object:
-        with self._torch.no_grad():
-            return self.phi(self._torch.as_tensor(frames).to(self.device))
-
     def score(self, frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """Surprisal of each transition: ``frames (T + 1, 8, 84, 84) uint8``, ``actions (T,)``."""
         from ex2_gym.curiosity_model import surprisal
@@ -222,7 +218,8 @@ def train_reference(out: Path, episodes: int = 61, steps: int = 400, epochs: int
     (out.with_suffix(".json")).write_text(json.dumps({
         "version": REFERENCE_VERSION, "sha256": digest, "features_seed": FEATURES_SEED,
         "recipe": {"episodes": episodes, "steps": steps, "epochs": epochs, "seed": seed,
-                   "agent": "uniform random", "houses": "train/00..train/60", "resolution": 84,
+                   "agent": "uniform random", "houses": f"{names[0]}..{names[min(episodes, len(names)) - 1]}",
+                   "resolution": 84,
                    "optimizer": "Adam lr 1e-3 batch 256"},
         "command": "python benchmark/reference_surprisal.py"}, indent=1) + "\n")
     return digest
