@@ -312,3 +312,15 @@ def test_the_scores_document_records_what_scored_it(vec):
     assert both["episodes"][0]["house"] == {"house_cov": 0.4}
     assert both["summary"] == {"loquacity": {"mean": 1.0, "ci95": None, "n": 1},
                                "house_cov": {"mean": 0.4, "ci95": None, "n": 1}}
+
+
+def test_diversity_and_the_summary_follow_the_scoring(vec):
+    """The profit threshold reaches diversity as it reaches coverage (a match under it counts
+    for nothing, so two related one-noun sets become fully diverse), and the summary has the
+    columns of the scoring it is given."""
+    c = cos(vec, "couch", "sofa")
+    assert diversity({"couch"}, {"sofa"}, vec, profit_threshold=c + 0.01) == pytest.approx(1.0)
+    assert diversity({"couch"}, {"sofa"}, vec, profit_threshold=c - 0.01) == pytest.approx(1 - c / (2 - c))
+    scoring = CaptionScoring(thresholds=(0.05,))
+    scores = score_episodes([_episode("e", ("a bed", {"bed": 0.3}))], scoring, vectors=vec)
+    assert sorted(summarise(scores, scoring)) == ["cov>5%", "div", "f1>5%", "loquacity", "p>5%"]

@@ -409,3 +409,61 @@ def test_the_reference_recipe_is_seeded_and_writes_what_the_scorer_loads(tmp_pat
     assert model.score(frames, np.array([0, 1, 2])).shape == (3,)
     with pytest.raises(ReferenceModelError, match="does not match"):
         ReferenceSurprisal(tmp_path / "c" / "a.pt", digest)
+
+
+def test_compare_shows_objects_in_percent_and_whole_messages(tmp_path, capsys):
+    """The objects column is a share shown in % (a paired difference of 0.05 and its interval
+    read 5.00); a bad file's message is one whole line naming the file, the problem and the fix."""
+    from ex2_gym.evaluation.compare import compare_table, main
+
+    def results(name: str, objects: list[float]) -> dict:
+        per = [{"episode": f"e{k}", "area": 1.0, "objects": o, "explore_surprisal": None, "surprisal": None}
+               for k, o in enumerate(objects)]
+        return {"format": "ex2-nav-results", "version": 4, "name": name, "agent": {"spec": name},
+                "episode_set": {"name": "s", "checksum": "c"}, "steps": 1000, "reference": "r", "per_episode": per}
+
+    # differences 0.1 and 0.0: mean 0.05, s = 0.1 / √2, half-width t(0.975, 1) s / √2 = 12.706 · 0.05
+    row = compare_table([results("a", [0.6, 0.5])], [results("b", [0.5, 0.5])]).splitlines()[2]
+    assert row == f"| a | b | +0.00 ± 0.00 (0/2) | +5.00 ± {100 * 12.7062047 * 0.05:.2f} (1/2) | – | – |"
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(results("b", [0.5])))
+    fix = "; pass a results.json that ex2-bench wrote, or a file of benchmark/results/"
+    for name, doc, said in (
+            ("name.json", results("b", [0.5]) | {"name": 7}, "field 'name' must be a string and 'version' an integer "
+             f"(they are 7 and 4){fix}"),
+            ("list.json", [1], "not an 'ex2-nav-results' file with 'per_episode'; pass a results.json of ex2-bench or "
+             "a file of benchmark/results/")):
+        (tmp_path / name).write_text(json.dumps(doc))
+        with pytest.raises(SystemExit):
+            main([str(tmp_path / name), "--against", str(good)])
+        assert capsys.readouterr().err == f"ex2-bench compare: error: {tmp_path / name}: {said}\n"
+
+
+def test_compare_command_line(tmp_path, capsys, monkeypatch):
+    """``ex2-bench compare``'s interface: its usage and help name both arguments and the
+    module's summary; --against is required; with no argv it reads the command line; its output
+    opens with the line that says what a cell is."""
+    from ex2_gym.evaluation import compare
+
+    with pytest.raises(SystemExit) as stop:
+        compare.main(["--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert stop.value.code == 0
+    assert help_text.startswith("usage: ex2-bench compare [-h] --against RESULTS.json RESULTS.json [RESULTS.json ...]")
+    assert " ".join(compare.__doc__.split("\n\n")[0].split()) in help_text
+    assert "RESULTS.json results files of the runs to compare" in help_text
+    assert "--against RESULTS.json a run to compare each with (repeatable), e.g. the random agent's" in help_text
+    with pytest.raises(SystemExit) as stop:
+        compare.main(["a.json"])
+    assert stop.value.code == 2 and "the following arguments are required: --against" in capsys.readouterr().err
+    doc = {"format": "ex2-nav-results", "version": 4, "name": "a", "agent": {"spec": "a"}, "steps": 10,
+           "episode_set": {"name": "s"}, "reference": "r", "per_episode": [{"episode": "e0", "area": 1.0}]}
+    (tmp_path / "a.json").write_text(json.dumps(doc))
+    (tmp_path / "b.json").write_text(json.dumps(doc | {"name": "b"}))
+    monkeypatch.setattr(sys, "argv", ["ex2-bench-compare", str(tmp_path / "a.json"), "--against",
+                                      str(tmp_path / "b.json")])
+    assert compare.main() == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == ("Paired by episode: mean difference ± 95 % interval (episodes where the run scored higher / "
+                      "episodes paired).")
+    assert out[1] == "" and out[4] == "| a | b | +0.00 (0/1) | – | – | – |"

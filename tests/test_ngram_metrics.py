@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -39,3 +41,15 @@ def test_frozen_document_frequencies_make_a_caption_score_independent_of_the_bat
     alone = scorer.score("a white bed", refs)
     assert alone == scorer.corpus(["a white bed", "a sofa"], [refs, ["a sofa"]])[1][0]
     assert scorer.score(refs[0], refs) > scorer.score("two chairs", refs) >= 0.0
+
+
+def test_bleu_up_to_two_grams_by_hand():
+    """BLEU-1 and -2 alone (``n_max=2``): candidate "a red chair" against "a red sofa" and "the
+    red chair": unigrams 3 of 3 match (clipped by the best reference), bigrams 2 of 2 ("a red"
+    from one reference, "red chair" from the other); lengths equal, so no brevity penalty."""
+    b1, b2 = bleu(["a red chair"], [["a red sofa", "the red chair"]], n_max=2)
+    assert b1 == pytest.approx(1.0) and b2 == pytest.approx(1.0)
+    # "a chair" against "a red chair": unigrams 2/2, bigrams 0/1; brevity penalty exp(1 − 3/2)
+    b1, b2 = bleu(["a chair"], [["a red chair"]], n_max=2)
+    bp = math.exp(1 - 3 / 2)
+    assert b1 == pytest.approx(bp) and b2 == pytest.approx(bp * math.sqrt(1e-15 / 1), rel=1e-3)
