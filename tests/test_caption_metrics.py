@@ -324,3 +324,21 @@ def test_diversity_and_the_summary_follow_the_scoring(vec):
     scoring = CaptionScoring(thresholds=(0.05,))
     scores = score_episodes([_episode("e", ("a bed", {"bed": 0.3}))], scoring, vectors=vec)
     assert sorted(summarise(scores, scoring)) == ["cov>5%", "div", "f1>5%", "loquacity", "p>5%"]
+
+
+def test_reading_speech_records_names_the_file_and_the_problem(tmp_path):
+    """Each way a speech-records path can be wrong is one message naming the path."""
+    from ex2_gym.metrics.speech_records import load_speech_records
+
+    (tmp_path / "plain").write_text("x")
+    (tmp_path / "bad.json").write_text(json.dumps({"format": "ex2-speech-records", "version": 1, "episodes": [7]}))
+    cases = {tmp_path: f"{tmp_path}: is a folder; pass a speech-records file (a run's speech/<policy>-<threshold>.json)",
+             tmp_path / "none.json": f"{tmp_path / 'none.json'}: no such file",
+             tmp_path / "plain" / "x.json": f"{tmp_path / 'plain' / 'x.json'}: cannot read it (Not a directory)"}
+    for path, said in cases.items():
+        with pytest.raises(RecordError) as err:
+            load_speech_records(path)
+        assert str(err.value) == said
+    with pytest.raises(RecordError) as err:
+        load_speech_records(tmp_path / "bad.json")
+    assert str(err.value).startswith(f"{tmp_path / 'bad.json'}: ")

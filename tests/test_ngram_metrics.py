@@ -53,3 +53,9 @@ def test_bleu_up_to_two_grams_by_hand():
     b1, b2 = bleu(["a chair"], [["a red chair"]], n_max=2)
     bp = math.exp(1 - 3 / 2)
     assert b1 == pytest.approx(bp) and b2 == pytest.approx(bp * math.sqrt(1e-15 / 1), rel=1e-3)
+
+
+def test_a_caption_without_references_scores_zero():
+    """An image with no reference captions gives CIDEr-D 0 (no mean over an empty set)."""
+    assert CiderD([["a bed"]]).score("a bed", []) == 0.0
+    assert CiderD([]).corpus([], []) == (0.0, [])
