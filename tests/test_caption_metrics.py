@@ -342,3 +342,15 @@ def test_reading_speech_records_names_the_file_and_the_problem(tmp_path):
     with pytest.raises(RecordError) as err:
         load_speech_records(tmp_path / "bad.json")
     assert str(err.value).startswith(f"{tmp_path / 'bad.json'}: ")
+
+
+def test_a_records_document_of_the_wrong_shape_or_with_a_repeated_episode():
+    """Whole messages: the document is named as speech records, and a repeated episode name."""
+    with pytest.raises(RecordError) as err:
+        parse_speech_records([1], "r.json")
+    assert str(err.value) == "r.json: holds a JSON array, not speech records"
+    twice = {"format": "ex2-speech-records", "version": 1,
+             "episodes": [{"episode": "a", "captions": []}, {"episode": "a", "captions": []}]}
+    with pytest.raises(RecordError) as err:
+        parse_speech_records(twice, "r.json")
+    assert str(err.value) == "r.json: episode 'a' appears twice; episode names must be unique"
