@@ -54,6 +54,11 @@ def test_hand_computed_assignment(vec):
     assert coverage(n, cats, vec) == pytest.approx(best / 3)
 
 
+def test_an_empty_side_matches_nothing(vec):
+    assert intersection_score(set(), {"bed"}, vec) == 0.0 and intersection_score({"bed"}, set(), vec) == 0.0
+    assert coverage(set(), {"bed"}, vec) == 0.0
+
+
 def test_disjoint_unrelated_sets_are_nearly_fully_diverse(vec):
     d = diversity({"toilet", "bathtub"}, {"galaxy", "election"}, vec)
     assert d > 0.85
@@ -332,7 +337,8 @@ def test_reading_speech_records_names_the_file_and_the_problem(tmp_path):
 
     (tmp_path / "plain").write_text("x")
     (tmp_path / "bad.json").write_text(json.dumps({"format": "ex2-speech-records", "version": 1, "episodes": [7]}))
-    cases = {tmp_path: f"{tmp_path}: is a folder; pass a speech-records file (a run's speech/<policy>-<threshold>.json)",
+    folder = f"{tmp_path}: is a folder; pass a speech-records file (a run's speech/<policy>-<threshold>.json)"
+    cases = {tmp_path: folder,
              tmp_path / "none.json": f"{tmp_path / 'none.json'}: no such file",
              tmp_path / "plain" / "x.json": f"{tmp_path / 'plain' / 'x.json'}: cannot read it (Not a directory)"}
     for path, said in cases.items():

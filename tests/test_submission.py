@@ -595,3 +595,29 @@ def test_the_committed_board_is_generated_from_its_results(tmp_path):
                         (f.name, col, key)
                     again = mean_ci95(values[key])
                     assert again.ci95 == pytest.approx(cell["ci95"], rel=1e-4, abs=1e-6), (f.name, col, key)
+
+
+def test_document_difference_on_hand_built_documents():
+    """Whole-file comparison by hand: a field only the row has, a dict against a number, list
+    lengths, integers exactly, area to its cell tolerance, the one field that may differ."""
+    from ex2_gym.evaluation.scoring import document_difference
+
+    row = {"summary": {"area": {"mean": 10.0, "n": 2}}, "per_episode": [{"episode": "e", "area": 5.0}],
+           "verification": {"submission_sha256": "aa"}}
+    assert document_difference(row, copy.deepcopy(row)) is None
+    assert document_difference(row | {"verification": {"submission_sha256": "bb"}}, row) is None
+    extra = copy.deepcopy(row) | {"speech": {}}
+    assert document_difference(row, extra) == ("field speech: only the row has it (the row was scored by another "
+                                               "ex2-gym results version: replay its submission and publish it again)")
+    assert document_difference(extra, row).startswith("field speech: only the replay has it")
+    assert document_difference({"summary": {"b": 1}}, {"summary": 5}) == \
+        "field summary: {'b': 1} from the replay, 5 on the row"
+    assert document_difference({"s": [1, 2]}, {"s": [1]}) == "field s: 2 entries from the replay, 1 on the row"
+    assert document_difference({"s": [1, 2]}, {"s": [1, 3]}) == "field s[1]: 2 from the replay, 3 on the row"
+    assert document_difference({"n": 2}, {"n": 2.0}) is None and document_difference({"n": 2}, {"n": 3}) is not None
+    assert document_difference({"x": {"area": 5.0}}, {"x": {"area": 5.012}}) is None  # within one 5 cm cell
+    assert document_difference({"x": {"area": 5.0}}, {"x": {"area": 5.02}}) == \
+        "field x.area: 5.0 from the replay, 5.02 on the row"
+    assert document_difference({"x": {"objects": 0.5}}, {"x": {"objects": 0.5004}}) is None  # relative 1e-3
+    assert document_difference({"x": {"objects": 0.5}}, {"x": {"objects": 0.501}}) is not None
+    assert document_difference({"flag": True}, {"flag": 1}) is not None  # a boolean is no number

@@ -237,8 +237,8 @@ def document_difference(replayed: Any, row: Any, path: str = "") -> str | None:
             same = _same_score(key, float(replayed), row)
         else:
             same = replayed == row
-    else:
-        same = replayed == row
+    else:  # exactly, and a boolean is not the number 0 or 1
+        same = replayed == row and isinstance(replayed, bool) == isinstance(row, bool)
     return None if same else f"field {path}: {replayed!r} from the replay, {row!r} on the row"
 
 
