@@ -612,6 +612,7 @@ def test_document_difference_on_hand_built_documents():
     assert document_difference(extra, row).startswith("field speech: only the replay has it")
     assert document_difference({"summary": {"b": 1}}, {"summary": 5}) == \
         "field summary: {'b': 1} from the replay, 5 on the row"
+    assert document_difference({"s": [1]}, {"s": 1}) == "field s: [1] from the replay, 1 on the row"
     assert document_difference({"s": [1, 2]}, {"s": [1]}) == "field s: 2 entries from the replay, 1 on the row"
     assert document_difference({"s": [1, 2]}, {"s": [1, 3]}) == "field s[1]: 2 from the replay, 3 on the row"
     assert document_difference({"n": 2}, {"n": 2.0}) is None and document_difference({"n": 2}, {"n": 3}) is not None
