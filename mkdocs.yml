@@ -47,5 +47,6 @@ nav:
   - Scaling out: scaling.md
   - Performance: performance.md
   - Results and findings: results.md
+  - Command reference: commands.md
   - API reference: api.md
   - Developing ex2-gym: development.md

@@ -26,9 +26,11 @@ from __future__ import annotations
 import argparse
 import csv
 import hashlib
+import itertools
 import json
 import math
 import os
+import re
 import shlex
 import sys
 import time
@@ -60,12 +62,17 @@ class Args:
     resolution: int = 84
     """rendered image size; the agents see 84x84 after preprocessing anyway"""
     learning_rate: float = 1e-4
+    """PPO's Adam step size"""
     n_steps: int = 128
     """rollout length per env (the dynamics models train once per rollout too)"""
     n_epochs: int = 3
+    """PPO epochs over each rollout"""
     batch_size: int = 128
+    """PPO minibatch size"""
     gamma: float = 0.99
+    """discount factor"""
     ent_coef: float = 0.01
+    """PPO's entropy bonus coefficient"""
     checkpoint_every: int = 20_000
     """steps between checkpoints (rounded up to whole rollouts)"""
     out: str = ""
@@ -123,15 +130,35 @@ def _number_problem(args: Args) -> str | None:
     return None
 
 
+def _field_help() -> dict[str, str]:
+    """Each :class:`Args` field's docstring (the string under it), on one line, as its ``--help``."""
+    import ast
+    import inspect
+
+    try:
+        body = ast.parse(inspect.getsource(Args)).body[0].body  # type: ignore[attr-defined]
+    except (OSError, TypeError):  # no source installed: the options go without their help
+        return {}
+    out: dict[str, str] = {}
+    for field, doc in itertools.pairwise(body):
+        if isinstance(field, ast.AnnAssign) and isinstance(field.target, ast.Name) and isinstance(doc, ast.Expr) \
+                and isinstance(doc.value, ast.Constant) and isinstance(doc.value.value, str):
+            text = re.sub(r":[a-z]+:`([^`]+)`", r"\1", doc.value.value.replace("``", ""))  # Sphinx roles
+            out[field.target.id] = " ".join(text.split())
+    return out
+
+
 def parse_args(argv: list[str] | None = None) -> Args:
     parser = argparse.ArgumentParser(prog="ex2-train", description=__doc__.split("\n\n")[0])
+    helps = _field_help()
     for f in fields(Args):
         default = f.default
         flag = "--" + f.name.replace("_", "-")
         if isinstance(default, bool):
-            parser.add_argument(flag, action="store_true")
+            parser.add_argument(flag, action="store_true", help=helps.get(f.name))
         else:
-            parser.add_argument(flag, type=type(default), default=default)
+            shown = "" if default == "" else f" (default {default!r})"
+            parser.add_argument(flag, type=type(default), default=default, help=helps.get(f.name, "") + shown)
     ns = parser.parse_args(argv)
     args = Args(**vars(ns))
     if args.agent not in AGENTS:
