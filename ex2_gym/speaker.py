@@ -166,12 +166,18 @@ def speaking_steps(policy: SpeakerPolicy, signals: Sequence[SpeakerSignals]) -> 
 
 def calibrate(records: Sequence[dict[str, object]], target: float = PAPER_RANDOM_S) -> dict[str, object]:
     """The scale factor from navigation records of the random agent: ``target`` over the mean
-    20-step reference surprisal at the decisions. Returns the file's content (without the
+    20-step reference surprisal at the decisions. The records must be of one run (one
+    reference model, episode set and agent). Returns the file's content (without the
     checksum)."""
+    first = records[0]
+    for r in records:
+        differs = next((k for k in ("reference", "episode_set", "agent") if r.get(k) != first.get(k)), None)
+        if differs is not None:
+            raise ValueError(f"episode {r.get('episode')!r}: its {differs} {r.get(differs)!r} is not the first "
+                             f"record's {first.get(differs)!r}; calibrate from the records of one run")
     sums = [window_surprisal(r["surprisal"], t)  # type: ignore[arg-type]
             for r in records for t in decision_steps(int(r["steps"]))]  # type: ignore[call-overload]
     mean = float(np.mean(sums))
-    first = records[0]
     return {"version": SCALE_VERSION, "factor": target / mean, "target": target, "mean_reference_s": mean,
             "decisions": len(sums), "episodes": len(records), "reference": first["reference"],
             "episode_set": first["episode_set"], "agent": first["agent"],

@@ -287,6 +287,7 @@ def test_the_table_row_layout_by_hand():
         "| speaker | Cov>1% | Cov>3% | Cov>5% | Cov>10% | Div | Loq |",
         "|---|---|---|---|---|---|---|",
         "| object>1 | 50.0 ± 12.5 | 25.0 | – | 100.0 ± 0.0 | 33.3 ± 5.0 | 12.2 ± 1.5 |"]
+    assert table_row(summary, CaptionScoring()).splitlines()[2].startswith("|  | 50.0 ± 12.5 |")  # no name
 
 
 def test_the_scores_document_records_what_scored_it(vec):
@@ -348,6 +349,10 @@ def test_reading_speech_records_names_the_file_and_the_problem(tmp_path):
     with pytest.raises(RecordError) as err:
         load_speech_records(tmp_path / "bad.json")
     assert str(err.value).startswith(f"{tmp_path / 'bad.json'}: ")
+    (tmp_path / "text.json").write_text("{not json")
+    with pytest.raises(RecordError) as err:
+        load_speech_records(tmp_path / "text.json")
+    assert str(err.value).startswith(f"{tmp_path / 'text.json'}: not valid JSON")
 
 
 def test_a_records_document_of_the_wrong_shape_or_with_a_repeated_episode():
@@ -360,3 +365,18 @@ def test_a_records_document_of_the_wrong_shape_or_with_a_repeated_episode():
     with pytest.raises(RecordError) as err:
         parse_speech_records(twice, "r.json")
     assert str(err.value) == "r.json: episode 'a' appears twice; episode names must be unique"
+    with pytest.raises(RecordError) as err:
+        parse_speech_records([1])
+    assert str(err.value) == "<records>: holds a JSON array, not speech records"  # no file named
+
+
+def test_a_version_two_record_keeps_the_house_and_its_explorable_floor():
+    """Version 2 speech records carry what Table III needs: the house reachable from the start
+    (its rooms and instances) and, when recorded, its explorable floor in m²."""
+    house = {"rooms": [[1, "bedroom"]], "instances": [[7, "bed"]]}
+    doc = {"format": "ex2-speech-records", "version": 2, "episodes": [
+        {"episode": "a", "captions": [], "house": house | {"reachable_area": 12.5}},
+        {"episode": "b", "captions": [], "house": house}]}
+    a, b = parse_speech_records(doc, "r.json")
+    assert a.house == {"rooms": [[1, "bedroom"]], "instances": [[7, "bed"]], "reachable_area": 12.5}
+    assert b.house == {"rooms": [[1, "bedroom"]], "instances": [[7, "bed"]]}

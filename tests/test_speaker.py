@@ -347,6 +347,8 @@ def test_the_scale_is_calibrated_from_random_records_by_hand(tmp_path):
     assert doc["command"] == ("ex2-bench --agent baselines.random --split val --out bench-runs/random-val && "
                               "python benchmark/speaker_scale.py bench-runs/random-val")
     assert calibrate([first, second])["factor"] == pytest.approx(0.333 / mean)  # the paper's random S by default
+    with pytest.raises(ValueError, match="its reference 'surprisal-ref-v0' is not the first record's"):
+        calibrate([first, second | {"reference": "surprisal-ref-v0"}])
 
     path = tmp_path / "scale.json"
     write_scale(doc, path)
@@ -354,6 +356,8 @@ def test_the_scale_is_calibrated_from_random_records_by_hand(tmp_path):
     assert text.endswith("}\n") and text.startswith('{\n "agent": {')  # sorted keys, one-space indent
     back = _scale_document(path)
     assert {k: v for k, v in back.items() if k != "sha256"} == doc and len(back["sha256"]) == 64
+    write_scale(back, path)  # a document read back (checksum and all) writes the same file
+    assert path.read_text() == text and _scale_document(path) == back
     write_scale(doc | {"factor": 2.0}, path)  # a rewrite is read again, not served from the cache
     assert _scale_document(path)["factor"] == 2.0
     with pytest.raises(SpeakerScaleError, match="not found"):

@@ -20,7 +20,7 @@ def table_row(summary: dict[str, Summary], scoring: CaptionScoring, name: str = 
     head = "| speaker | " + " | ".join(k.replace("cov", "Cov").replace("div", "Div") for k in keys) + " | Loq |"
     sep = "|---" * (len(keys) + 2) + "|"
 
-    row = f"| {name} | " + " | ".join(_cell(summary[k], 100.0) for k in keys) + \
+    row = f"| {name} | " + " | ".join(_cell(summary[k]) for k in keys) + \
         f" | {_cell(summary['loquacity'], 1.0)} |"
     return "\n".join([head, sep, row])
 
