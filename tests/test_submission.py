@@ -622,3 +622,52 @@ def test_document_difference_on_hand_built_documents():
     assert document_difference({"x": {"objects": 0.5}}, {"x": {"objects": 0.5004}}) is None  # relative 1e-3
     assert document_difference({"x": {"objects": 0.5}}, {"x": {"objects": 0.501}}) is not None
     assert document_difference({"flag": True}, {"flag": 1}) is not None  # a boolean is no number
+
+
+def test_pack_by_hand():
+    """``pack`` on hand-built records: the episodes in the set's order with their actions (and
+    captions, and claims unless left out), the header from the run; a run that misses episodes
+    is refused naming five of them and how many more, unless partial; records of two runs are
+    refused naming the field."""
+    from types import SimpleNamespace
+
+    from ex2_gym.evaluation.submission import SubmissionError, pack
+
+    def record(episode: str, **extra: object) -> dict:
+        return {"episode": episode, "actions": "012", "agent": {"spec": "my_agent", "options": {"k": 1}},
+                "steps": 3, "speaker_period": 20, "captioner": None, "collisions": 1, "objects_seen": 2,
+                "poses": [[0.0, 0.0, 0.0]], "area_seen": [1.5], "surprisal": [0.25]} | extra
+
+    ids = [f"test/00#{k:02d}" for k in range(8)]
+    set_doc, episodes = {"name": "s8", "checksum": "c"}, [SimpleNamespace(id=i) for i in ids]
+    records = [record(i) for i in reversed(ids)]
+    doc = pack(records, set_doc, episodes, "mine", "what it is", "standard")
+    assert [e["id"] for e in doc["episodes"]] == ids and doc["partial"] is False
+    assert doc["episodes"][0] == {"id": ids[0], "actions": "012", "claimed": {
+        "collisions": 1, "objects_seen": 2, "poses": [[0.0, 0.0, 0.0]], "area_seen": [1.5], "surprisal": [0.25]}}
+    assert {k: doc[k] for k in ("format", "version", "agent", "episode_set", "steps", "speaker_period", "captioner")} \
+        == {"format": "ex2-submission", "version": 1, "episode_set": set_doc, "steps": 3, "speaker_period": 20,
+            "captioner": None, "agent": {"name": "mine", "description": "what it is", "spec": "my_agent",
+                                         "options": {"k": 1}, "track": "standard"}}
+    assert "noise" not in doc and doc["package"]["name"] == "ex2-gym"
+    bare = pack(records, set_doc, episodes, "mine", "", "standard", claims=False)
+    assert bare["episodes"][0] == {"id": ids[0], "actions": "012"}
+    with pytest.raises(SubmissionError) as err:
+        pack(records[:1], set_doc, episodes, "mine", "", "standard")
+    assert str(err.value) == (
+        "the run misses 7 of the 8 episodes of set 's8' (test/00#00, test/00#01, test/00#02, test/00#03, "
+        "test/00#04 and 2 more); finish the run (rerun the same ex2-bench command) or pass --partial to submit it "
+        "marked as partial")
+    with pytest.raises(SubmissionError, match=r"misses 1 of the 8 episodes of set 's8' \(test/00#03\); finish"):
+        pack([r for r in records if r["episode"] != ids[3]], set_doc, episodes, "mine", "", "standard")
+    some = pack([r for r in records if r["episode"] != ids[3]], set_doc, episodes, "mine", "", "standard", partial=True)
+    assert [e["id"] for e in some["episodes"]] == ids[:3] + ids[4:] and some["partial"] is True
+    spoken = [record(i, captioner={"spec": "c"}, decisions=[{"step": 20, "text": "a bed", "objects": 1}])
+              for i in ids]
+    said = pack(spoken, set_doc, episodes, "mine", "", "standard")
+    assert said["episodes"][0]["captions"] == [{"step": 20, "text": "a bed"}] and said["captioner"] == {"spec": "c"}
+    assert pack([record(i, noise="locobot") for i in ids], set_doc, episodes, "m", "", "noisy")["noise"] == "locobot"
+    with pytest.raises(SubmissionError) as err:
+        pack(records[:-1] + [record(ids[0], steps=4)], set_doc, episodes, "mine", "", "standard")
+    assert str(err.value) == (f"episode {ids[0]!r}: its steps 4 is not that of episode {ids[-1]!r} (3); a submission "
+                              "packs the records of one run")
