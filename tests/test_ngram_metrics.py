@@ -59,3 +59,13 @@ def test_a_caption_without_references_scores_zero():
     """An image with no reference captions gives CIDEr-D 0 (no mean over an empty set)."""
     assert CiderD([["a bed"]]).score("a bed", []) == 0.0
     assert CiderD([]).corpus([], []) == (0.0, [])
+
+
+def test_cider_d_by_hand_with_the_coco_length_penalty():
+    """Two images, references "a bed" and "a sofa" (N = 2; "a" is in both, so it weighs
+    log 2 − log 2 = 0). Candidate "bed" for the first: its unigram vector (bed: log 2) matches
+    the reference's exactly (cosine 1); it has no bigram. The length penalty counts bigrams, as
+    the COCO code does: 0 against 1, exp(−1 / 2σ²) with σ = 6. Score 10 · 1 · penalty / 4."""
+    scorer = CiderD([["a bed"], ["a sofa"]])
+    assert scorer.score("bed", ["a bed"]) == pytest.approx(10 * math.exp(-1 / 72) / 4)
+    assert scorer.score("a sofa", ["a sofa"]) == pytest.approx(10 * 2 / 4)  # n = 1 and 2 match; "a" weighs 0
