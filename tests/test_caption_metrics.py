@@ -259,9 +259,10 @@ def test_word_vectors_from_a_hand_built_table():
     parts' vectors (``of`` left out), no vector for a word with a missing part, similarity 1 for the same
     string and 0 against a vector-less word, and the local table growing past its first 256
     rows without losing one."""
-    m = np.array([[3.0, 4.0, 0.0], [0.0, 0.0, 2.0], [1.0, 0.0, 0.0]])
-    v = WordVectors(m, ["chest", "drawers", "lamp"])
-    assert v.dim == 3
+    m = np.array([[3.0, 4.0, 0.0], [0.0, 0.0, 2.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    v = WordVectors(m, ["chest", "drawers", "lamp", "void"])
+    assert v.dim == 3 and v.vector("void") is None  # a zero vector has no direction
+    assert v.vector("chest-") is None  # one part is no phrase
     np.testing.assert_allclose(v.vector("chest"), [0.6, 0.8, 0.0])
     # the mean of the parts' raw vectors, (1.5, 2, 1), then unit length
     np.testing.assert_allclose(v.vector("chest_of_drawers"), np.array([1.5, 2.0, 1.0]) / np.sqrt(7.25))
@@ -270,7 +271,7 @@ def test_word_vectors_from_a_hand_built_table():
     np.testing.assert_allclose(sims, [[0.6, 1.0, 0.0], [1.0, 0.6, 0.0], [0.0, 0.0, 1.0]])
     words = [f"w{k}" for k in range(300)] + ["lamp"]
     rows = v.rows(words)
-    assert list(rows[:3]) == [5, 6, 7] and len(set(rows)) == 301  # 5 rows were taken above
+    assert list(rows[:3]) == [7, 8, 9] and len(set(rows)) == 301  # 7 rows were taken above
     np.testing.assert_allclose(v.vector("lamp"), [1.0, 0.0, 0.0])
     assert v.similarity(["w299"], ["w299"])[0, 0] == 1.0 and v.similarity(["w299"], ["lamp"])[0, 0] == 0.0
 

@@ -404,6 +404,13 @@ def test_the_reference_recipe_is_seeded_and_writes_what_the_scorer_loads(tmp_pat
                                    "houses": "train/00..train/01", "resolution": 84,
                                    "optimizer": "Adam lr 1e-3 batch 256"},
                         "command": "python benchmark/reference_surprisal.py"}
+    import inspect
+
+    from ex2_gym.metrics.surprisal import REFERENCE_PATH
+
+    shipped = json.loads(REFERENCE_PATH.with_suffix(".json").read_text())["recipe"]  # the defaults are its recipe
+    defaults = {k: p.default for k, p in inspect.signature(train_reference).parameters.items() if k != "out"}
+    assert defaults == {k: shipped[k] for k in ("episodes", "steps", "epochs", "seed")}
     model = ReferenceSurprisal(tmp_path / "a.pt", digest)
     frames = np.random.default_rng(0).integers(0, 256, (4, 8, 84, 84), dtype=np.uint8)
     assert model.score(frames, np.array([0, 1, 2])).shape == (3,)

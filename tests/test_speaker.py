@@ -347,8 +347,11 @@ def test_the_scale_is_calibrated_from_random_records_by_hand(tmp_path):
     assert doc["command"] == ("ex2-bench --agent baselines.random --split val --out bench-runs/random-val && "
                               "python benchmark/speaker_scale.py bench-runs/random-val")
     assert calibrate([first, second])["factor"] == pytest.approx(0.333 / mean)  # the paper's random S by default
-    with pytest.raises(ValueError, match="its reference 'surprisal-ref-v0' is not the first record's"):
-        calibrate([first, second | {"reference": "surprisal-ref-v0"}])
+    for key, other in (("reference", "surprisal-ref-v0"), ("episode_set", {"name": "test"}), ("agent", {"spec": "x"})):
+        with pytest.raises(ValueError) as err:
+            calibrate([first, second | {"episode": "val/02#01", key: other}])
+        assert str(err.value) == (f"episode 'val/02#01': its {key} {other!r} is not the first record's {meta[key]!r}; "
+                                  "calibrate from the records of one run")
 
     path = tmp_path / "scale.json"
     write_scale(doc, path)
