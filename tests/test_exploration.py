@@ -242,6 +242,7 @@ def test_runs_compare_episode_by_episode(tmp_path, capsys):
     assert d["ci95"] == pytest.approx(3.182446305 * math.sqrt(8.1875 / 3) / 2)
     assert paired_difference(run, base, "objects") is None  # no object counts in these houses
     assert paired_difference(run, results("old", [1, 2, 3, 4], version=2), "explore_surprisal") is None
+    assert paired_difference(run, base, "explore_surprisal")["n"] == 4  # version 3 on both sides has the column
     with pytest.raises(CompareError, match="differ in 'episode_set'"):
         paired_difference(run, base | {"episode_set": {"name": "t", "checksum": "d"}}, "area")
     for name, doc in (("a.json", run), ("b.json", base)):
