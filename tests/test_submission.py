@@ -617,6 +617,7 @@ def test_document_difference_on_hand_built_documents():
     assert document_difference({"s": [1, 2]}, {"s": [1, 3]}) == "field s[1]: 2 from the replay, 3 on the row"
     assert document_difference({"n": 2}, {"n": 2.0}) is None and document_difference({"n": 2}, {"n": 3}) is not None
     assert document_difference({"x": {"area": 5.0}}, {"x": {"area": 5.012}}) is None  # within one 5 cm cell
+    assert document_difference({"a": {"b": {"area": [5.0]}}}, {"a": {"b": {"area": [5.012]}}}) is None  # any depth
     assert document_difference({"x": {"area": 5.0}}, {"x": {"area": 5.02}}) == \
         "field x.area: 5.0 from the replay, 5.02 on the row"
     assert document_difference({"x": {"objects": 0.5}}, {"x": {"objects": 0.5004}}) is None  # relative 1e-3
@@ -671,3 +672,40 @@ def test_pack_by_hand():
         pack(records[:-1] + [record(ids[0], steps=4)], set_doc, episodes, "mine", "", "standard")
     assert str(err.value) == (f"episode {ids[0]!r}: its steps 4 is not that of episode {ids[-1]!r} (3); a submission "
                               "packs the records of one run")
+
+
+def test_caption_steps_texts_and_disagreements_by_hand():
+    """A captioned episode's captions come one per speaker decision (steps 20, 40, 60 of 70):
+    a step out of place, one missing, one too many and a bad text are each a message naming
+    the episode; a disagreement names its step or the episode; the board's copy has no claims."""
+    from ex2_gym.evaluation.submission import (
+        SubmissionError,
+        SubmittedCaption,
+        _check_captions,
+        describe_disagreement,
+        without_claims,
+    )
+
+    def caps(*steps: int, text: object = "a bed") -> list:
+        return [SubmittedCaption(step=s, text=text) for s in steps]
+
+    _check_captions(caps(20, 40, 60), "ep", 70, 20, "c")  # as asked
+    expected = "ep: captions must come one per speaker decision, at steps 20, 40, ... 60, in order; "
+    for given, tail in (((20, 50, 60), "step 50 is out of place"), ((20, 40), "got 2 of 3"),
+                        ((20, 40, 60, 80), "step 80 is out of place")):
+        with pytest.raises(SubmissionError) as err:
+            _check_captions(caps(*given), "ep", 70, 20, "c")
+        assert str(err.value) == expected + tail
+    _check_captions([], "ep", 5, 10, "c")  # an episode shorter than the period is never asked
+    with pytest.raises(SubmissionError) as err:
+        _check_captions(caps(10), "ep", 5, 10, "c")
+    assert str(err.value) == "ep: captions must come one per speaker decision, at steps 10, 20, ... 10, in order; " \
+                             "step 10 is out of place"
+    with pytest.raises(SubmissionError) as err:
+        _check_captions(caps(20, text=7), "test/00#01 caption 0", 20, 20, "my.captioner")
+    assert str(err.value).startswith("captioner 'my.captioner' returned a int (7) at test/00#01 caption 0; ")
+    d = {"step": 12, "field": "area_seen", "submitted": 1.0, "replay": 2.0}
+    assert describe_disagreement("e", d) == "episode 'e', step 12, field 'area_seen': submitted 1.0, replay 2.0"
+    assert describe_disagreement("e", d | {"step": None}).startswith("episode 'e', the episode, field 'area_seen'")
+    doc = {"format": "ex2-submission", "episodes": [{"id": "e", "actions": "0", "claimed": {"collisions": 0}}]}
+    assert without_claims(doc) == {"format": "ex2-submission", "episodes": [{"id": "e", "actions": "0"}]}

@@ -313,17 +313,18 @@ def _check_episode(e: SubmittedEpisode, at: str, sub: Submission) -> None:
 
 def _check_captions(captions: list[SubmittedCaption], at: str, steps: int, period: int, spec: str) -> None:
     from ex2_gym.captioning import CaptionerError, check_captions
+    from ex2_gym.speaker import decision_steps
 
-    decision_steps = list(range(period, steps + 1, period))
+    asked = decision_steps(steps, period)
     got_steps = [c.step for c in captions]
-    if got_steps != decision_steps:
-        wrong = next((s for s, d in zip(got_steps, decision_steps) if s != d),
-                     got_steps[len(decision_steps)] if len(got_steps) > len(decision_steps) else None)
-        last = decision_steps[-1] if decision_steps else period
+    if got_steps != asked:
+        wrong = next((s for s, d in zip(got_steps, asked) if s != d),
+                     got_steps[len(asked)] if len(got_steps) > len(asked) else None)
+        last = asked[-1] if asked else period
         raise SubmissionError(f"{at}: captions must come one per speaker decision, at steps {period}, "
                               f"{2 * period}, ... {last}, in order; "
                               + (f"step {wrong} is out of place" if wrong is not None else
-                                 f"got {len(got_steps)} of {len(decision_steps)}"))
+                                 f"got {len(got_steps)} of {len(asked)}"))
     try:
         check_captions(spec, [c.text for c in captions], len(captions), at)
     except CaptionerError as exc:
