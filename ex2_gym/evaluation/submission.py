@@ -80,13 +80,13 @@ def pack(records: list[dict[str, Any]], set_doc: dict[str, Any], set_episodes: l
                               f"{set_doc['name']!r} ({shown}); finish the run (rerun the same ex2-bench command) or "
                               "pass --partial to submit it marked as partial")
     first = records[0]
-    for r in records:  # one run: one agent, step count, speaker, captioner and noise setting
+    for other in records:  # one run: one agent, step count, speaker, captioner and noise setting
         differs = next((k for k in ("agent", "steps", "speaker_period", "captioner", "noise")
-                        if r.get(k) != first.get(k)), None)
+                        if other.get(k) != first.get(k)), None)
         if differs is not None:
-            raise SubmissionError(f"episode {r['episode']!r}: its {differs} {r.get(differs)!r:.80} is not that of "
-                                  f"episode {first['episode']!r} ({first.get(differs)!r:.80}); a submission packs the "
-                                  "records of one run")
+            raise SubmissionError(f"episode {other['episode']!r}: its {differs} {other.get(differs)!r:.80} is not that "
+                                  f"of episode {first['episode']!r} ({first.get(differs)!r:.80}); a submission packs "
+                                  "the records of one run")
     episodes = []
     for e in set_episodes:
         r = by_id.get(e.id)
