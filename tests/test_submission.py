@@ -623,6 +623,28 @@ def test_document_difference_on_hand_built_documents():
     assert document_difference({"x": {"objects": 0.5}}, {"x": {"objects": 0.5004}}) is None  # relative 1e-3
     assert document_difference({"x": {"objects": 0.5}}, {"x": {"objects": 0.501}}) is not None
     assert document_difference({"flag": True}, {"flag": 1}) is not None  # a boolean is no number
+    assert document_difference({"n": 2}, {"n": 2.0005}) is None  # an integer against a float: the float's tolerance
+    # Spearman is a rank statistic: within 1e-3 absolute or relative (a replay may swap near-ties)
+    assert document_difference({"spearman": {"a": 0.0}}, {"spearman": {"a": 0.0009}}) is None
+    assert document_difference({"spearman": {"a": 5.0}}, {"spearman": {"a": 5.004}}) is None
+    assert document_difference({"spearman": {"a": 0.5}}, {"spearman": {"a": 0.502}}) is not None
+
+
+def test_row_disagreement_messages():
+    """Why a replay does not re-verify a row, before any episode is compared: the row has no
+    content checksum, or the submission's is not the row's."""
+    from ex2_gym.evaluation.scoring import row_disagreement
+    from ex2_gym.evaluation.submission import content_sha256
+
+    doc = {"format": "ex2-submission", "episodes": [{"id": "e", "actions": "0"}]}
+    mine = content_sha256(doc)
+    empty = {"per_episode": []}
+    assert row_disagreement({"per_episode": []}, doc, empty) == (
+        "the row records no content checksum of its submission (published before benchmark/submissions/)")
+    assert row_disagreement({"verification": {"content_sha256": "f" * 64}, "per_episode": []}, doc, empty) == (
+        f"the submission's content checksum {mine[:12]} is not the row's ffffffffffff")
+    row = {"verification": {"content_sha256": mine}, "per_episode": []}
+    assert row_disagreement(row, doc, row) is None
 
 
 def test_pack_by_hand():

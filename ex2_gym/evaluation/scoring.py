@@ -22,15 +22,15 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any, Final, Literal
+from typing import Any, Final, Literal, NoReturn
 
 from ex2_gym.evaluation.arguments import UsageError
 from ex2_gym.schema import Document, parse_json, validate
 
 
-def _fail(parser: argparse.ArgumentParser, msg: str) -> int:
+def _fail(parser: argparse.ArgumentParser, msg: str) -> NoReturn:
+    """End the command with ``msg`` and exit code 2 (argparse's, for a usage error)."""
     parser.exit(2, f"{parser.prog}: error: {msg}\n")
-    return 2
 
 
 def _set_of(name: str, split: str | None) -> tuple[dict[str, Any], list[Any]]:
