@@ -87,6 +87,13 @@ def evaluate_snapshot(snapshot: Path, agent: str, modality: str, episodes: int,
                       device: str = "cpu") -> dict[str, Any]:
     """Run the exported policy ``snapshot`` on the first ``episodes`` episodes of the val set
     (round-robin over its houses) and return each measure's mean and 95 % half-width."""
+    module, options = agent_spec(agent, modality, snapshot)
+    return evaluate_agent(module, options, episodes, device)
+
+
+def evaluate_agent(module: str, options: dict[str, Any], episodes: int, device: str = "cpu") -> dict[str, Any]:
+    """:func:`evaluate_snapshot` for any ``ex2-bench`` agent (``module`` with ``options``), e.g.
+    ``baselines.random``, the reference a training's curve is read against."""
     from ex2_gym.evaluation.arguments import round_robin
     from ex2_gym.evaluation.episodes import load_episode_set
     from ex2_gym.evaluation.records import read_record, record_path
@@ -96,7 +103,6 @@ def evaluate_snapshot(snapshot: Path, agent: str, modality: str, episodes: int,
 
     doc, all_episodes = load_episode_set(EVAL_SET)
     chosen = round_robin(all_episodes)[:episodes]
-    module, options = agent_spec(agent, modality, snapshot)
     spec = RunSpec(agent=module, agent_options=options, steps=doc["steps"], device=device,
                    episode_set={"name": doc["name"], "checksum": doc["checksum"]})
     out = Path(tempfile.mkdtemp(prefix="ex2-train-eval-"))
@@ -140,5 +146,5 @@ def evaluate_checkpoint(run: Path, steps: int, export: Any, agent: str, modality
     return row
 
 
-__all__ = ["AGENT_MODULES", "COLUMNS", "EVAL_SET", "MEASURES", "agent_spec", "due", "evaluate_checkpoint",
-           "evaluate_snapshot", "evaluated_steps", "read_evals"]
+__all__ = ["AGENT_MODULES", "COLUMNS", "EVAL_SET", "MEASURES", "agent_spec", "due", "evaluate_agent",
+           "evaluate_checkpoint", "evaluate_snapshot", "evaluated_steps", "read_evals"]

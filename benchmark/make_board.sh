@@ -44,6 +44,8 @@ for m in rgb depth rgbd; do
 done
 row coverage --agent baselines.coverage
 row ex2 --agent baselines.ex2
+# eX² at the paper's 10,000 PPO updates (issue 45: 5.12M steps with 4 envs), beside the 1M-step row
+row ex2-10k --agent baselines.ex2 --agent-option checkpoint=baselines/checkpoints/ex2-10k.pt
 # a named variant beyond the paper (an episodic novelty bonus), never reported as eX²
 row ex2-novelty --agent baselines.ex2 --agent-option checkpoint=baselines/checkpoints/ex2-novelty.pt
 for cap in oracle constant noun_list; do

@@ -401,6 +401,9 @@ def test_the_reference_recipe_is_seeded_and_writes_what_the_scorer_loads(tmp_pat
     losses = [float(line.rsplit(" ", 1)[1]) for line in log[2:]]
     assert [line.split(":")[0] for line in log[2:]] == ["epoch 1/3", "epoch 2/3", "epoch 3/3"]
     assert 0 < losses[2] < losses[1] < losses[0]  # each pass over the transitions lowers the forward loss
+    # pinned (torch 2.13): any change of what the recipe renders, which houses or seeds it draws, or
+    # how it trains moves these by more than 1e-3 (width or height 85 instead of 84 moves them by 1.5e-3)
+    assert losses == pytest.approx([97.1733, 77.5273, 51.8792], rel=5e-4)
     # (torch.save names its records after the file, so each run writes a file of the same name)
     assert train_reference(tmp_path / "b" / "c" / "a.pt", episodes=2, steps=24, epochs=3, seed=3) == digest
     assert train_reference(tmp_path / "c" / "a.pt", episodes=2, steps=24, epochs=3, seed=4) != digest
@@ -414,11 +417,11 @@ def test_the_reference_recipe_is_seeded_and_writes_what_the_scorer_loads(tmp_pat
                         "command": "python benchmark/reference_surprisal.py"}
     import inspect
 
-    from ex2_gym.metrics.surprisal import REFERENCE_PATH
+    from ex2_gym.metrics.surprisal import REFERENCE_PATH, REFERENCE_RECIPE
 
-    shipped = json.loads(REFERENCE_PATH.with_suffix(".json").read_text())["recipe"]  # the defaults are its recipe
-    defaults = {k: p.default for k, p in inspect.signature(train_reference).parameters.items() if k != "out"}
-    assert defaults == {k: shipped[k] for k in ("episodes", "steps", "epochs", "seed")}
+    shipped = json.loads(REFERENCE_PATH.with_suffix(".json").read_text())["recipe"]  # the recipe is the shipped one
+    assert REFERENCE_RECIPE == {k: shipped[k] for k in ("episodes", "steps", "epochs", "seed")}
+    assert set(inspect.signature(train_reference).parameters) == {"out", *REFERENCE_RECIPE}
     model = ReferenceSurprisal(tmp_path / "a.pt", digest)
     frames = np.random.default_rng(0).integers(0, 256, (4, 8, 84, 84), dtype=np.uint8)
     assert model.score(frames, np.array([0, 1, 2])).shape == (3,)

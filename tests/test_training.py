@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -226,3 +227,37 @@ def test_a_packed_checkpoint_travels_small_and_resumes_with_its_moments_estimate
     torch.save(state, run / "checkpoint" / "curiosity.pt")
     with pytest.raises(SystemExit, match="random features"):
         main([*common, "--steps", str(held + 512)])
+
+
+def test_the_learning_curve_reads_a_run_against_references_on_the_same_episodes(tmp_path, capsys):
+    """``benchmark/learning_curve.py`` draws a run's ``eval.csv`` by PPO update (4 envs x 128
+    steps each) beside references scored on as many val episodes, and refuses references of
+    another episode count, naming both files."""
+    import csv
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "learning_curve", Path(__file__).resolve().parent.parent / "benchmark" / "learning_curve.py")
+    assert spec is not None and spec.loader is not None
+    curve = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(curve)
+    COLUMNS, STEPS_PER_UPDATE, main = curve.COLUMNS, curve.STEPS_PER_UPDATE, curve.main
+
+    assert STEPS_PER_UPDATE == 512  # the paper's 10,000 updates are the 5.12M steps of ex2-10k
+    evals, refs = tmp_path / "eval.csv", tmp_path / "refs.csv"
+    with evals.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        for k, steps in enumerate((0, 128_000, 256_000)):
+            w.writerow({c: 1.0 for c in COLUMNS} | {"steps": steps, "episodes": 11, "area_mean": 40 + k})
+    with refs.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["agent", "episodes", "area_mean", "area_ci95", "surprisal_mean"])
+        w.writeheader()
+        w.writerow({"agent": "random", "episodes": 11, "area_mean": 50.2, "area_ci95": 13.8, "surprisal_mean": "nan"})
+    out = tmp_path / "docs" / "curve.png"
+    assert main(["--evals", str(evals), "--references-file", str(refs), "--out", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with refs.open("a", newline="") as f:
+        f.write("ex2,8,40.0,1.0,80.0\n")
+    with pytest.raises(SystemExit, match=rf"{refs}.*\['11', '8'\] episodes.*{evals} 11.*--episodes 11"):
+        main(["--evals", str(evals), "--references-file", str(refs), "--out", str(out)])

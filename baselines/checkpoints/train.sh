@@ -15,3 +15,7 @@ done
 ex2-train --agent coverage --modality rgbd "${V3[@]}" --out runs/v3-coverage-rgbd --export baselines/checkpoints/coverage.pt
 ex2-train --agent ex2 --modality rgbd "${V3[@]}" --curiosity-options novelty_bonus=0.02 --out runs/v3-ex2-novelty-rgbd \
   --export baselines/checkpoints/ex2-novelty.pt
+# issue 45: eX² at the paper's budget, 10,000 PPO updates of 4 envs x 128 steps (5.12M steps),
+# evaluated on val every 128k steps (eval.csv and the curve); about 9 hours on one core
+ex2-train --agent ex2 --modality rgbd --recipe v3 --steps 5120000 --seed 0 --threads 1 --checkpoint-every 40000 \
+  --eval-every 128000 --out runs/v3-ex2-10k --export baselines/checkpoints/ex2-10k.pt

@@ -163,10 +163,14 @@ def exploration_score(per_step: np.ndarray, new_area: Sequence[float] | np.ndarr
     return navigation_score(s * exploration_weights(new_area), window)
 
 
-def train_reference(out: Path, episodes: int = 61, steps: int = 400, epochs: int = 20, seed: int = 0) -> str:
-    """The recipe: one random-agent episode of ``steps`` in each train house (61), the
-    transitions' features from φ (seed :data:`FEATURES_SEED`), the forward model trained with
-    Adam (lr 1e-3, batch 256) for ``epochs`` passes. Writes the weights to ``out``
+#: The shipped reference model's recipe (:func:`train_reference`'s arguments; its manifest's "recipe").
+REFERENCE_RECIPE: dict[str, int] = {"episodes": 61, "steps": 400, "epochs": 20, "seed": 0}
+
+
+def train_reference(out: Path, *, episodes: int, steps: int, epochs: int, seed: int) -> str:
+    """The recipe (shipped with :data:`REFERENCE_RECIPE`): one random-agent episode of ``steps``
+    in each train house (61), the transitions' features from φ (seed :data:`FEATURES_SEED`),
+    the forward model trained with Adam (lr 1e-3, batch 256) for ``epochs`` passes. Writes the weights to ``out``
     (``benchmark/reference_surprisal.py`` passes the shipped :data:`REFERENCE_PATH`); returns
     their SHA-256."""
     import gymnasium as gym
