@@ -631,8 +631,9 @@ def test_document_difference_on_hand_built_documents():
 
 
 def test_row_disagreement_messages():
-    """Why a replay does not re-verify a row, before any episode is compared: the row has no
-    content checksum, or the submission's is not the row's."""
+    """Why a replay does not re-verify a row: the row has no content checksum, or the
+    submission's is not the row's; then, for each replayed episode, that it is not the row's, that
+    the row has scores the replay lacks, or the first score or speech cell that differs."""
     from ex2_gym.evaluation.scoring import row_disagreement
     from ex2_gym.evaluation.submission import content_sha256
 
@@ -645,6 +646,36 @@ def test_row_disagreement_messages():
         f"the submission's content checksum {mine[:12]} is not the row's ffffffffffff")
     row = {"verification": {"content_sha256": mine}, "per_episode": []}
     assert row_disagreement(row, doc, row) is None
+    # a replay of some of the row's episodes: each replayed episode's scores against the row's
+    # (numbers within 1e-3 relative, area also within 0.0125 m²: 10.011 against 10.0 is the same)
+    row = {"verification": {"content_sha256": mine},
+           "per_episode": [{"episode": "e0", "area": 10.0, "objects": 0.5},
+                           {"episode": "e1", "area": 2.0, "objects": 0.25}]}
+
+    def replay(**scores: object) -> dict:
+        return {"per_episode": [{"episode": "e0", "area": 10.0, "objects": 0.5} | scores]}
+
+    assert row_disagreement(row, doc, replay(area=10.011, objects=0.5004)) is None
+    assert row_disagreement(row, doc, replay(area=10.5)) == "episode e0: area 10.5 from the replay, 10.0 on the row"
+    assert row_disagreement(row, doc, replay(objects=0.51)) == (
+        "episode e0: objects 0.51 from the replay, 0.5 on the row")
+    assert row_disagreement(row, doc, replay(episode="e9")) == "episode e9: not an episode of the row"
+    assert row_disagreement(row, doc, replay(novel=1.0)) is None  # a newer column than the row's: only a whole replay
+    older = {"per_episode": [{"episode": "e0", "area": 10.0}]}
+    assert row_disagreement(row, doc, older) == "episode e0: the row has objects, which the replay lacks"
+    # and each replayed episode's speech scores against the row's
+    speech = {"episodes": ["e0", "e1"], "columns": {"depth>0.5": {"loquacity": [0.25, 0.5]}}}
+    row["speech"] = {"per_episode": speech}
+    one = {"episodes": ["e0"], "columns": {"depth>0.5": {"loquacity": [0.25]}}}
+    spoken = replay() | {"speech": {"per_episode": one}}
+    assert row_disagreement(row, doc, spoken) is None
+    one["columns"]["depth>0.5"]["loquacity"] = [0.3]
+    assert row_disagreement(row, doc, spoken) == (
+        "episode e0: speech depth>0.5 loquacity 0.3 from the replay, 0.25 on the row")
+    one["columns"]["depth>0.5"]["loquacity"] = [0.25]
+    spoken["speech"]["per_episode"]["episodes"] = ["e9"]
+    assert row_disagreement(row, doc, spoken) == (
+        "episode e9: speech depth>0.5 loquacity 0.25 from the replay, None on the row")
 
 
 def test_pack_by_hand():
@@ -731,3 +762,29 @@ def test_caption_steps_texts_and_disagreements_by_hand():
     assert describe_disagreement("e", d | {"step": None}).startswith("episode 'e', the episode, field 'area_seen'")
     doc = {"format": "ex2-submission", "episodes": [{"id": "e", "actions": "0", "claimed": {"collisions": 0}}]}
     assert without_claims(doc) == {"format": "ex2-submission", "episodes": [{"id": "e", "actions": "0"}]}
+
+
+def test_score_against_names_a_file_that_is_not_a_row_and_refuses_a_resumed_replay(tmp_path, capsys):
+    """``--against`` takes a board row's results file: anything else (not JSON, not an object,
+    an object without per-episode scores) is one message naming the file and what to pass. A
+    replay that resumed records this command did not write verifies nothing (issue 43)."""
+    from ex2_gym.evaluation.arguments import UsageError
+    from ex2_gym.evaluation.scoring import _read_row, _verified
+
+    for name, text, why in (("a.json", "not json", "Expecting value: line 1 column 1 (char 0)"),
+                            ("b.json", "[1, 2]", "no per_episode scores"),
+                            ("c.json", '{"per_episode": {}}', "no per_episode scores"),
+                            ("d.json", '{"summary": {}}', "no per_episode scores")):
+        (tmp_path / name).write_text(text)
+        with pytest.raises(UsageError) as err:
+            _read_row(tmp_path / name)
+        assert str(err.value) == (f"--against {str(tmp_path / name)!r}: not a board row's results file ({why}); "
+                                  "pass one of benchmark/results/*.json")
+    row = {"per_episode": [{"episode": "e0"}]}
+    (tmp_path / "row.json").write_text(json.dumps(row))
+    assert _read_row(tmp_path / "row.json") == row
+    results = {"verification": {"resumed_episodes": 3}, "per_episode": [{"episode": "e0"}]}
+    assert _verified(row, {}, results, tmp_path / "row.json", "s.ex2sub") is False
+    assert capsys.readouterr().err == (
+        f"ex2-bench score: not verified against {tmp_path / 'row.json'}: 3 episode(s) were resumed from records "
+        "already in the replay folder, which this command did not write; replay into a new --out\n")

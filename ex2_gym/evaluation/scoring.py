@@ -162,13 +162,16 @@ def row_disagreement(row: dict[str, Any], doc: dict[str, Any], replayed: dict[st
     theirs = {p["episode"]: p for p in row["per_episode"]}
     for p in replayed["per_episode"]:
         q = theirs.get(p["episode"])
+        if q is None:
+            return f"episode {p['episode']}: not an episode of the row"
         # the row's scores, each (a row of an older results version lacks the newer columns, which
         # only a whole replay reports, as fields only the replay has)
-        field = "episode" if q is None or not set(q) <= set(p) else \
-            next((k for k in q if not _same_score(k, p[k], q[k])), None)
+        missing = sorted(set(q) - set(p))
+        if missing:
+            return f"episode {p['episode']}: the row has {', '.join(missing)}, which the replay lacks"
+        field = next((k for k in q if not _same_score(k, p[k], q[k])), None)
         if field is not None:
-            return (f"episode {p['episode']}: {field} {p.get(field)!r} from the replay, "
-                    f"{None if q is None else q.get(field)!r} on the row")
+            return f"episode {p['episode']}: {field} {p[field]!r} from the replay, {q[field]!r} on the row"
     theirs_speech, mine_speech = _speech_by_episode(row), _speech_by_episode(replayed)
     if theirs_speech is not None:  # a row scored before its file held per-episode speech has none to compare
         for episode, cells in (mine_speech or {}).items():
