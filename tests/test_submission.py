@@ -661,6 +661,8 @@ def test_row_disagreement_messages():
         "episode e0: objects 0.51 from the replay, 0.5 on the row")
     assert row_disagreement(row, doc, replay(episode="e9")) == "episode e9: not an episode of the row"
     assert row_disagreement(row, doc, replay(novel=1.0)) is None  # a newer column than the row's: only a whole replay
+    text = dict(row, per_episode=[{"episode": "e0", "area": "10.0", "objects": 0.5}])  # a number as text differs
+    assert row_disagreement(text, doc, replay()) == "episode e0: area 10.0 from the replay, '10.0' on the row"
     older = {"per_episode": [{"episode": "e0", "area": 10.0}]}
     assert row_disagreement(row, doc, older) == "episode e0: the row has objects, which the replay lacks"
     # and each replayed episode's speech scores against the row's
@@ -788,3 +790,37 @@ def test_score_against_names_a_file_that_is_not_a_row_and_refuses_a_resumed_repl
     assert capsys.readouterr().err == (
         f"ex2-bench score: not verified against {tmp_path / 'row.json'}: 3 episode(s) were resumed from records "
         "already in the replay folder, which this command did not write; replay into a new --out\n")
+
+
+def test_submit_reads_the_runs_results_file_or_names_what_is_wrong_with_it(tmp_path, monkeypatch):
+    """``ex2-bench submit`` reads the row's name and track from the run's ``results.json``: none
+    yet gives the defaults; a damaged one is one message naming the file, the problem and the fix
+    (the records are kept, so running the same command again rewrites it)."""
+    import errno
+    from pathlib import Path
+
+    from ex2_gym.evaluation.scoring import _run_results
+    from ex2_gym.evaluation.submission import SubmissionError
+
+    path = tmp_path / "results.json"
+    assert (_run_results(path).name, _run_results(path).track) == (None, "standard")
+    path.write_text('{"name": "mine", "track": "noisy", "summary": {}}')
+    assert (_run_results(path).name, _run_results(path).track) == ("mine", "noisy")
+    fix = "; run the same ex2-bench command again to rewrite it (the records are kept)"
+    for text, problem in (("not json", "not valid JSON (Expecting value: line 1 column 1 (char 0))"),
+                          ("[1]", "holds a JSON array, not a run's results"),
+                          ('{"name": 5}', "field 'name' is 5; expected a string"),
+                          ('{"track": "fast"}', "field 'track' is 'fast'; expected 'standard', "
+                                                "'privileged', 'noisy' or 'privileged-noisy'")):
+        path.write_text(text)
+        with pytest.raises(SubmissionError) as err:
+            _run_results(path)
+        assert str(err.value) == f"{path}: {problem}{fix}"
+
+    def unreadable(self: Path) -> bytes:
+        raise PermissionError(errno.EACCES, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "read_bytes", unreadable)
+    with pytest.raises(SubmissionError) as err:
+        _run_results(path)
+    assert str(err.value) == f"{path}: cannot read it (Permission denied)"
