@@ -727,6 +727,29 @@ def test_pack_by_hand():
         pack(records[:-1] + [record(ids[0], steps=4)], set_doc, episodes, "mine", "", "standard")
     assert str(err.value) == (f"episode {ids[0]!r}: its steps 4 is not that of episode {ids[-1]!r} (3); a submission "
                               "packs the records of one run")
+    for field, value in (("agent", {"spec": "other", "options": {}}), ("speaker_period", 10),
+                         ("captioner", {"spec": "c"}), ("noise", "locobot")):
+        with pytest.raises(SubmissionError, match=rf"^episode '{ids[0]}': its {field} {value!r} is not that of"):
+            pack(records[:-1] + [record(ids[0], **{field: value})], set_doc, episodes, "mine", "", "standard")
+    # five missing episodes are all named; a sixth is counted
+    for n, more in ((5, ""), (6, " and 1 more")):
+        with pytest.raises(SubmissionError, match=rf"misses {n} of the 8 .*test/00#04{more}\); finish"):
+            pack(records[:8 - n], set_doc, episodes, "mine", "", "standard")
+
+
+def test_a_submission_names_the_package_version_that_wrote_it(monkeypatch):
+    """The installed ex2-gym's version, or ``0+unknown`` from a checkout without an install."""
+    import importlib.metadata
+
+    from ex2_gym.evaluation.submission import package_version
+
+    assert package_version() == importlib.metadata.version("ex2-gym")
+
+    def not_installed(name: str) -> str:
+        raise importlib.metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(importlib.metadata, "version", not_installed)
+    assert package_version() == "0+unknown"
 
 
 def test_caption_steps_texts_and_disagreements_by_hand():
