@@ -813,6 +813,22 @@ def test_score_against_names_a_file_that_is_not_a_row_and_refuses_a_resumed_repl
     assert capsys.readouterr().err == (
         f"ex2-bench score: not verified against {tmp_path / 'row.json'}: 3 episode(s) were resumed from records "
         "already in the replay folder, which this command did not write; replay into a new --out\n")
+    # a replay written afresh: of every episode, it gives every field; of some, their scores
+    from ex2_gym.evaluation.scoring import MAY_DIFFER
+    from ex2_gym.evaluation.submission import content_sha256
+
+    doc = {"format": "ex2-submission", "episodes": [{"id": "e0", "actions": "0"}]}
+    row = {"verification": {"content_sha256": content_sha256(doc)}, "per_episode": [{"episode": "e0", "area": 1.0}]}
+    assert _verified(row, doc, json.loads(json.dumps(row)), tmp_path / "row.json", "s.ex2sub") is True
+    assert capsys.readouterr().out == (
+        f"verified: s.ex2sub is the submission of {tmp_path / 'row.json'} and its replay of 1 episode gives every "
+        "field of the row's results (summary, Tables I to III, Spearman, provenance; only "
+        f"{', '.join(sorted(MAY_DIFFER))} may differ)\n")
+    two = row | {"per_episode": row["per_episode"] + [{"episode": "e1", "area": 2.0}]}
+    assert _verified(two, doc, row, tmp_path / "row.json", "s.ex2sub") is True
+    assert capsys.readouterr().out == (
+        f"verified: s.ex2sub is the submission of {tmp_path / 'row.json'} and its replay of 1 episode gives the "
+        "row's scores of those episodes (the summary and Tables II and III need all 2)\n")
 
 
 def test_submit_reads_the_runs_results_file_or_names_what_is_wrong_with_it(tmp_path, monkeypatch):
