@@ -731,6 +731,9 @@ def test_pack_by_hand():
                          ("captioner", {"spec": "c"}), ("noise", "locobot")):
         with pytest.raises(SubmissionError, match=rf"^episode '{ids[0]}': its {field} {value!r} is not that of"):
             pack(records[:-1] + [record(ids[0], **{field: value})], set_doc, episodes, "mine", "", "standard")
+    # records written before the speaker period was recorded had the paper's 20 steps
+    old = [{k: v for k, v in r.items() if k != "speaker_period"} for r in records]
+    assert pack(old, set_doc, episodes, "mine", "", "standard")["speaker_period"] == 20
     # five missing episodes are all named; a sixth is counted
     for n, more in ((5, ""), (6, " and 1 more")):
         with pytest.raises(SubmissionError, match=rf"misses {n} of the 8 .*test/00#04{more}\); finish"):
