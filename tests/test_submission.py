@@ -866,3 +866,37 @@ def test_submit_reads_the_runs_results_file_or_names_what_is_wrong_with_it(tmp_p
     with pytest.raises(SubmissionError) as err:
         _run_results(path)
     assert str(err.value) == f"{path}: cannot read it (Permission denied)"
+
+
+def test_submit_names_each_bad_argument_in_process(runs, tmp_path, capsys):
+    """``ex2-bench submit``'s refusals, each one line with exit code 2 naming the argument, its
+    value and the fix (the command-line sweep runs them as subprocesses, which mutation testing
+    cannot see); and what it packs by default (the run's name, an empty description)."""
+    from ex2_gym.evaluation.scoring import submit_main
+
+    def refused(*argv: str) -> str:
+        with pytest.raises(SystemExit) as exit_:
+            submit_main([str(a) for a in argv])
+        assert exit_.value.code == 2
+        err = capsys.readouterr().err
+        assert err.startswith("ex2-bench submit: error: ") and err.count("\n") == 1, err
+        return err[len("ex2-bench submit: error: "):-1]
+
+    run = runs["nav"]
+    (tmp_path / "folder.ex2sub").mkdir()
+    assert refused(run, "-o", tmp_path / "folder.ex2sub") == (
+        f"-o {str(tmp_path / 'folder.ex2sub')!r} is a folder; name the file to write "
+        f"(e.g. -o {tmp_path / 'folder.ex2sub' / 'out.ex2sub'})")
+    assert refused(run, "-o", tmp_path / "s.zip") == (
+        f"-o {str(tmp_path / 's.zip')!r}: a submission file ends in .ex2sub, e.g. -o my-agent.ex2sub")
+    assert refused(tmp_path, "-o", tmp_path / "s.ex2sub") == (
+        f"{tmp_path}: not an ex2-bench run folder (no run.json); pass the --out of a run")
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "run.json").write_text("{")
+    assert refused(tmp_path / "bad", "-o", tmp_path / "s.ex2sub").endswith("; run the benchmark again into a new --out")
+    assert refused(run, "-o", tmp_path / "s.ex2sub", "--name", "a b", "--split", runs["split"]) == (
+        "--name 'a b': use letters, digits, '.', '_', '-' and '+' only (it names files)")
+    assert submit_main([str(run), "-o", str(tmp_path / "s.ex2sub"), "--split", str(runs["split"])]) == 0
+    doc, _ = read_submission(tmp_path / "s.ex2sub")
+    results = json.loads((run / "results.json").read_text())
+    assert doc["agent"]["name"] == results["name"] and doc["agent"]["description"] == ""
