@@ -26,11 +26,12 @@ MAX_BYTES=${MAX_BYTES:-200000000}  # a submission carries at most 256 MiB of dif
 # a file replaced in a later submission counts twice (old and new: x2.5), so a captioner's state
 # over PACK_BYTES travels packed (ex2-captions pack: float16 weights, no Adam moments; 90 MB for 6 layers)
 PACK_BYTES=${PACK_BYTES:-100000000}
-# the trainings in progress (IN_TRAINING_RUNS="a b" overrides): the captioners' folder (a policy
-# run's checkpoint travels packed by ex2-train pack); finished and shipped: v3-coverage-rgbd
+# the trainings in progress (IN_TRAINING_RUNS="a b" overrides): the captioners' folder and curiosity
+# RGB-D at the paper's 10,000 updates (issue 45; a policy run's checkpoint travels packed by
+# ex2-train pack); finished and shipped: v3-coverage-rgbd
 # (coverage.pt), v3-ex2-novelty-rgbd (ex2-novelty.pt), v3-ex2-rgbd, v3-curiosity-rgbd, v3-curiosity-rgb,
 # v3-curiosity-depth (ex2.pt, curiosity-<modality>.pt), v3-ex2-10k (ex2-10k.pt, issue 45)
-read -ra RUNS <<< "${IN_TRAINING_RUNS:-captions}"
+read -ra RUNS <<< "${IN_TRAINING_RUNS:-captions v3-curiosity-rgbd-10k}"
 exported() {  # exported RUN_DIR N: the run's result is kept (header): an export beside it
   # (captioner-L<N>.pt, or an ablation's captioner-L<N>-<what>.pt) whose manifest names the run's
   # own schedule, committed, or git-ignored with its board row published

@@ -19,3 +19,7 @@ ex2-train --agent ex2 --modality rgbd "${V3[@]}" --curiosity-options novelty_bon
 # evaluated on val every 128k steps (eval.csv and the curve); about 9 hours on one core
 ex2-train --agent ex2 --modality rgbd --recipe v3 --steps 5120000 --seed 0 --threads 1 --checkpoint-every 40000 \
   --eval-every 128000 --out runs/v3-ex2-10k --export baselines/checkpoints/ex2-10k.pt
+# issue 45: the 10k-update agent moves unlike the 1M one (fewer forward steps, more turns back), so
+# curiosity without the penalty (RGB-D) is trained to the same budget, to keep the paper's pair
+ex2-train --agent curiosity --modality rgbd --recipe v3 --steps 5120000 --seed 0 --threads 1 --checkpoint-every 40000 \
+  --eval-every 128000 --out runs/v3-curiosity-rgbd-10k --export baselines/checkpoints/curiosity-rgbd-10k.pt
