@@ -31,9 +31,19 @@ REFERENCES = [("random", "baselines.random", {}),
               ("ex2.pt (1M steps)", "baselines.ex2", {"checkpoint": str(CHECKPOINTS / "ex2.pt")})]
 
 
-def _rows(path: Path) -> list[dict[str, str]]:
-    with path.open(newline="") as f:
-        return list(csv.DictReader(f))
+def _rows(path: Path, needs: list[str]) -> list[dict[str, str]]:
+    """The rows of the CSV file ``path``, which must have rows and the columns ``needs``."""
+    try:
+        with path.open(newline="") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise SystemExit(f"learning_curve: cannot read {path} ({exc}); pass a run's eval.csv "
+                         "(ex2-train --eval-every writes it)") from None
+    missing = [c for c in needs if not rows or c not in rows[0]]
+    if missing:
+        raise SystemExit(f"learning_curve: {path} has {'no rows' if not rows else 'no column ' + ', '.join(missing)}; "
+                         "pass a run's eval.csv (ex2-train --eval-every writes it) and its references")
+    return rows
 
 
 def score_references(path: Path, episodes: int) -> None:
@@ -48,7 +58,7 @@ def score_references(path: Path, episodes: int) -> None:
                   f"paper's surprisal {row['surprisal_mean']:.1f} ± {row['surprisal_ci95']:.1f}")
 
 
-def draw(evals: Path, references: Path, out: Path, title: str) -> None:
+def draw(evals: Path, references: Path, out: Path, title: str, label: str) -> None:
     """Two panels, area seen and the paper's surprisal (Section IV-C) by PPO update, each a mean
     over the val episodes with its 95 % interval, the references as dashed lines."""
     import matplotlib
@@ -56,8 +66,8 @@ def draw(evals: Path, references: Path, out: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = _rows(evals)
-    refs = _rows(references)
+    rows = _rows(evals, ["steps", "episodes", "area_mean", "area_ci95", "surprisal_mean", "surprisal_ci95"])
+    refs = _rows(references, ["agent", "episodes", "area_mean", "surprisal_mean"])
     if {r["episodes"] for r in refs} != {rows[-1]["episodes"]}:
         raise SystemExit(f"learning_curve: {references} scores {sorted({r['episodes'] for r in refs})} episodes, "
                          f"{evals} {rows[-1]['episodes']}; rerun with --references --episodes {rows[-1]['episodes']}")
@@ -66,7 +76,7 @@ def draw(evals: Path, references: Path, out: Path, title: str) -> None:
     for ax, key, label in ((axes[0], "area", "area seen (m²)"), (axes[1], "surprisal", "paper's surprisal")):
         mean = np.array([float(r[f"{key}_mean"]) for r in rows])
         half = np.nan_to_num(np.array([float(r[f"{key}_ci95"]) for r in rows]))
-        ax.plot(updates, mean, "o-", color="C0", label="eX², v3, seed 0", markersize=3)
+        ax.plot(updates, mean, "o-", color="C0", label=label, markersize=3)
         ax.fill_between(updates, mean - half, mean + half, alpha=0.2, color="C0")
         for k, ref in enumerate(refs):
             value = float(ref[f"{key}_mean"])
@@ -90,11 +100,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--references", action="store_true", help="score the reference agents again first")
     parser.add_argument("--episodes", type=int, default=11, help="val episodes the references are scored on")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "curve-ex2-10k.png")
+    parser.add_argument("--label", default="eX², v3, seed 0", help="the run's name in the legend")
+    parser.add_argument("--title", default="eX² trained to the paper's 10,000 PPO updates (5.12M steps): "
+                                           "val evaluations every 128k steps")
     args = parser.parse_args(argv)
     if args.references:
         score_references(args.references_file, args.episodes)
-    draw(args.evals, args.references_file, args.out,
-         "eX² trained to the paper's 10,000 PPO updates (5.12M steps): val evaluations every 128k steps")
+    draw(args.evals, args.references_file, args.out, args.title, args.label)
     return 0
 
 

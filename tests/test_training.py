@@ -261,3 +261,8 @@ def test_the_learning_curve_reads_a_run_against_references_on_the_same_episodes(
         f.write("ex2,8,40.0,1.0,80.0\n")
     with pytest.raises(SystemExit, match=rf"{refs}.*\['11', '8'\] episodes.*{evals} 11.*--episodes 11"):
         main(["--evals", str(evals), "--references-file", str(refs), "--out", str(out)])
+    with pytest.raises(SystemExit, match=rf"cannot read {tmp_path / 'no.csv'} .*pass a run's eval.csv"):
+        main(["--evals", str(tmp_path / "no.csv"), "--references-file", str(refs), "--out", str(out)])
+    (tmp_path / "other.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(SystemExit, match=r"other.csv has no column steps, episodes, area_mean"):
+        main(["--evals", str(tmp_path / "other.csv"), "--references-file", str(refs), "--out", str(out)])
