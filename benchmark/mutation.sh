@@ -3,8 +3,9 @@
 # the scorers ([tool.mutmut] only_mutate in pyproject.toml: ex2_gym/metrics/,
 # evaluation/scoring.py, compare.py, submission.py and the speaker) one change at a time and
 # runs the tests that reach the changed function (pytest_add_cli_args_test_selection); a mutant
-# that no test fails "survived". Then it prints the tally and the mutation score (killed over
-# killed + survived + timeouts; mutants no test reaches count as survived).
+# that no test fails "survived". Then it prints the tally, a table of each module's mutants
+# (checked, killed, the score of those checked: docs/development.md records it) and the mutation
+# score (killed over killed + survived + timeouts; mutants no test reaches count as survived).
 #   benchmark/mutation.sh                                  # every named module (hours; JOBS=2)
 #   MUTANTS="ex2_gym.metrics.stats*" benchmark/mutation.sh # only these mutants (mutmut's names)
 #   mutmut show NAME; mutmut browse                        # a survivor, and all of them
@@ -19,6 +20,7 @@ OMP_NUM_THREADS=1 mutmut run --max-children "${JOBS:-2}" ${MUTANTS:-} || true
 mutmut export-cicd-stats >/dev/null
 python - <<'PY'
 import json
+from collections import Counter
 from pathlib import Path
 
 stats = json.loads(Path("mutants/mutmut-cicd-stats.json").read_text())
@@ -26,5 +28,14 @@ print(json.dumps(stats, indent=1))
 killed = stats.get("killed", 0)
 survived = stats.get("survived", 0) + stats.get("no_tests", 0) + stats.get("timeout", 0) + stats.get("suspicious", 0)
 total = killed + survived
-print(f"mutation score: {killed} of {total} killed ({100 * killed / max(total, 1):.1f} %)")
+# by module, from mutmut's state (exit code 1: killed; None: not checked yet; any other: not killed)
+print("| module | mutants | checked | killed | not killed | score of those checked |\n|---|---|---|---|---|---|")
+for meta in sorted(Path("mutants/ex2_gym").rglob("*.meta")):
+    codes = Counter(json.loads(meta.read_text())["exit_code_by_key"].values())
+    n, k, checked = sum(codes.values()), codes.get(1, 0), sum(codes.values()) - codes.get(None, 0)
+    if n:
+        print(f"| `{meta.relative_to('mutants/ex2_gym').with_suffix('')}` | {n} | {checked} | {k} | {checked - k} | "
+              f"{100 * k / max(checked, 1):.1f} % |")
+print(f"mutation score: {killed} of {total} killed ({100 * killed / max(total, 1):.1f} %); "
+      f"{stats.get('total', 0) - total} not checked yet")
 PY
