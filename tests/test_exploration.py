@@ -390,11 +390,12 @@ def test_spearman_by_hand():
 
 def test_the_reference_recipe_is_seeded_and_writes_what_the_scorer_loads(tmp_path, capsys):
     """``train_reference`` (the recipe of the frozen reference model, shortened here to two
-    episodes of 24 steps): the same seed gives the same weights, another seed others; the
-    scorer loads them with the returned SHA-256; the manifest names the recipe as run."""
+    episodes of 130 steps, so that an epoch has a full minibatch of 256 and a short one): the
+    same seed gives the same weights, another seed others; the scorer loads them with the
+    returned SHA-256; the manifest names the recipe as run."""
     from ex2_gym.metrics.surprisal import ReferenceSurprisal, train_reference
 
-    digest = train_reference(tmp_path / "a.pt", episodes=2, steps=24, epochs=3, seed=3)
+    digest = train_reference(tmp_path / "a.pt", episodes=2, steps=130, epochs=3, seed=3)
     assert digest == hashlib.sha256((tmp_path / "a.pt").read_bytes()).hexdigest()
     log = capsys.readouterr().err.splitlines()
     assert log[:2] == ["collected 1/2 episodes", "collected 2/2 episodes"]
@@ -402,16 +403,16 @@ def test_the_reference_recipe_is_seeded_and_writes_what_the_scorer_loads(tmp_pat
     assert [line.split(":")[0] for line in log[2:]] == ["epoch 1/3", "epoch 2/3", "epoch 3/3"]
     assert 0 < losses[2] < losses[1] < losses[0]  # each pass over the transitions lowers the forward loss
     # pinned (torch 2.13): any change of what the recipe renders, which houses or seeds it draws, or
-    # how it trains moves these by more than 1e-3 (width or height 85 instead of 84 moves them by 1.5e-3)
-    assert losses == pytest.approx([97.1733, 77.5273, 51.8792], rel=5e-4)
+    # how it trains (the batch, the loss it logs) moves these by more than 1e-4
+    assert losses == pytest.approx([84.7333, 45.8926, 28.2697], rel=1e-4)
     # (torch.save names its records after the file, so each run writes a file of the same name)
-    assert train_reference(tmp_path / "b" / "c" / "a.pt", episodes=2, steps=24, epochs=3, seed=3) == digest
-    assert train_reference(tmp_path / "c" / "a.pt", episodes=2, steps=24, epochs=3, seed=4) != digest
+    assert train_reference(tmp_path / "b" / "c" / "a.pt", episodes=2, steps=130, epochs=3, seed=3) == digest
+    assert train_reference(tmp_path / "c" / "a.pt", episodes=2, steps=130, epochs=3, seed=4) != digest
     text = (tmp_path / "a.json").read_text()
     assert text.startswith('{\n "version": "surprisal-ref-v1",\n') and text.endswith("}\n")
     manifest = json.loads(text)
     assert manifest == {"version": "surprisal-ref-v1", "sha256": digest, "features_seed": 1234,
-                        "recipe": {"episodes": 2, "steps": 24, "epochs": 3, "seed": 3, "agent": "uniform random",
+                        "recipe": {"episodes": 2, "steps": 130, "epochs": 3, "seed": 3, "agent": "uniform random",
                                    "houses": "train/00..train/01", "resolution": 84,
                                    "optimizer": "Adam lr 1e-3 batch 256"},
                         "command": "python benchmark/reference_surprisal.py"}

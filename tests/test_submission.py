@@ -896,6 +896,23 @@ def test_submit_names_each_bad_argument_in_process(runs, tmp_path, capsys):
     assert refused(tmp_path / "bad", "-o", tmp_path / "s.ex2sub").endswith("; run the benchmark again into a new --out")
     assert refused(run, "-o", tmp_path / "s.ex2sub", "--name", "a b", "--split", runs["split"]) == (
         "--name 'a b': use letters, digits, '.', '_', '-' and '+' only (it names files)")
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(run, copy)
+    (copy / "results.json").write_text("{")
+    assert refused(copy, "-o", tmp_path / "s.ex2sub", "--split", runs["split"]).endswith(
+        "; run the same ex2-bench command again to rewrite it (the records are kept)")
+    (copy / "results.json").unlink()
+    assert refused(copy, "-o", tmp_path / "s.ex2sub", "--split", runs["split"]) == (
+        "the run has no results.json yet; pass --name for its row")
+    meta = json.loads((copy / "run.json").read_text())
+    checksum = meta["episode_set"]["checksum"]
+    meta["episode_set"]["checksum"] = "0" * 64  # the run was of another version of the set
+    (copy / "run.json").write_text(json.dumps(meta))
+    assert refused(copy, "-o", tmp_path / "s.ex2sub", "--split", runs["split"], "--name", "x") == (
+        f"{copy} ran set {meta['episode_set']['name']!r} with checksum 000000000000, the set now has "
+        f"{checksum[:12]}; run the agent on the set again")
     assert submit_main([str(run), "-o", str(tmp_path / "s.ex2sub"), "--split", str(runs["split"])]) == 0
     doc, _ = read_submission(tmp_path / "s.ex2sub")
     results = json.loads((run / "results.json").read_text())
