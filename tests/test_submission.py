@@ -913,7 +913,24 @@ def test_submit_names_each_bad_argument_in_process(runs, tmp_path, capsys):
     assert refused(copy, "-o", tmp_path / "s.ex2sub", "--split", runs["split"], "--name", "x") == (
         f"{copy} ran set {meta['episode_set']['name']!r} with checksum 000000000000, the set now has "
         f"{checksum[:12]}; run the agent on the set again")
-    assert submit_main([str(run), "-o", str(tmp_path / "s.ex2sub"), "--split", str(runs["split"])]) == 0
-    doc, _ = read_submission(tmp_path / "s.ex2sub")
+    meta["episode_set"]["checksum"] = checksum
+    (copy / "run.json").write_text(json.dumps(meta))
+    shutil.rmtree(copy / "records")
+    assert refused(copy, "-o", tmp_path / "s.ex2sub", "--split", runs["split"], "--name", "x") == (
+        f"{copy}: no episode records; run the benchmark first")
+    out = tmp_path / "new" / "folder" / "s.ex2sub"  # its folders are made
+    assert submit_main([str(run), "-o", str(out), "--split", str(runs["split"])]) == 0
+    doc, _ = read_submission(out)
     results = json.loads((run / "results.json").read_text())
     assert doc["agent"]["name"] == results["name"] and doc["agent"]["description"] == ""
+    n = len(doc["episodes"])
+    assert capsys.readouterr().out == (
+        f"wrote {out}: submission of {results['name']!r}, {n} of {n} episodes of set "
+        f"{results['episode_set']['name']!r}; score it with: ex2-bench score {out}\n")
+    assert all("claimed" in e for e in doc["episodes"])
+    assert submit_main([str(run), "-o", str(out), "--split", str(runs["split"]), "--no-claims"]) == 0
+    assert not any("claimed" in e for e in read_submission(out)[0]["episodes"])
+    shutil.copytree(run, tmp_path / "some")
+    next((tmp_path / "some" / "records").iterdir()).unlink()
+    assert submit_main([str(tmp_path / "some"), "-o", str(out), "--split", str(runs["split"]), "--partial"]) == 0
+    assert f"wrote {out}: partial submission of {results['name']!r}, {n - 1} of {n} episodes" in capsys.readouterr().out
