@@ -20,12 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
+from baselines.train import Args
 from baselines.train_eval import COLUMNS, evaluate_agent
 
 ROOT = Path(__file__).resolve().parent.parent
 CHECKPOINTS = ROOT / "baselines" / "checkpoints"
 #: one PPO update per rollout of ``n_steps`` (128) in each of the ``n_envs`` (4) environments
-STEPS_PER_UPDATE = 4 * 128
+STEPS_PER_UPDATE = Args().n_envs * Args().n_steps
 #: the agents the curve is read against: (label, ex2-bench agent, its options)
 REFERENCES = [("random", "baselines.random", {}),
               ("ex2.pt (1M steps)", "baselines.ex2", {"checkpoint": str(CHECKPOINTS / "ex2.pt")})]
