@@ -74,7 +74,7 @@ def draw(evals: Path, references: Path, out: Path, title: str, label: str) -> No
                          f"{evals} {rows[-1]['episodes']}; rerun with --references --episodes {rows[-1]['episodes']}")
     updates = np.array([int(r["steps"]) / STEPS_PER_UPDATE for r in rows])
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
-    for ax, key, label in ((axes[0], "area", "area seen (m²)"), (axes[1], "surprisal", "paper's surprisal")):
+    for ax, key, measure in ((axes[0], "area", "area seen (m²)"), (axes[1], "surprisal", "paper's surprisal")):
         mean = np.array([float(r[f"{key}_mean"]) for r in rows])
         half = np.nan_to_num(np.array([float(r[f"{key}_ci95"]) for r in rows]))
         ax.plot(updates, mean, "o-", color="C0", label=label, markersize=3)
@@ -84,7 +84,7 @@ def draw(evals: Path, references: Path, out: Path, title: str, label: str) -> No
             if not math.isnan(value):
                 ax.axhline(value, linestyle="--", color=f"C{k + 1}", label=f"{ref['agent']}: {value:.1f}")
         ax.set_xlabel("PPO updates (4 environments x 128 steps each)")
-        ax.set_title(f"val, {rows[-1]['episodes']} episodes: {label}, 95 % CI")
+        ax.set_title(f"val, {rows[-1]['episodes']} episodes: {measure}, 95 % CI")
         ax.legend(fontsize=8, loc="upper right")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
