@@ -77,6 +77,31 @@ def test_profit_threshold_zeroes_weak_matches(vec):
     c = cos(vec, "couch", "sofa")
     assert coverage({"couch"}, {"sofa"}, vec, profit_threshold=c + 0.01) == 0.0
     assert coverage({"couch"}, {"sofa"}, vec, profit_threshold=c - 0.01) == pytest.approx(c)
+    # the threshold keeps a match at exactly its value: unit vectors (1, 0) and (0.7, √0.51)
+    exact = WordVectors(np.array([[1.0, 0.0], [0.7, np.sqrt(1 - 0.49)], [-1.0, 0.0]]), ["sofa", "couch", "anti"])
+    assert intersection_score({"couch"}, {"sofa"}, exact, profit_threshold=0.7) == 0.7
+    # a negative threshold keeps opposite words' profit (-1): I = -1, 1 - I / (1 + 1 - I) = 4/3, kept at 1
+    assert intersection_score({"anti"}, {"sofa"}, exact, profit_threshold=-1.0) == -1.0
+    assert diversity({"anti"}, {"sofa"}, exact, profit_threshold=-1.0) == 1.0
+
+
+def test_episodes_scored_together_each_keep_their_own_captions(vec):
+    """``score_episodes`` parses every caption in one spaCy pass and hands each episode its own
+    captions' nouns back, however many captions each has; no area threshold gives no columns."""
+    eps = [EpisodeSpeech("a", (Caption(20, "a chair", {"chair": 0.5}),)),
+           EpisodeSpeech("b", (Caption(20, "a sofa", {"sofa": 0.5}), Caption(40, "a big sofa", {"sofa": 0.5}))),
+           EpisodeSpeech("c", (Caption(20, "a bed", {"bed": 0.5}),))]
+    scores = score_episodes(eps, vectors=vec)
+    assert [s.nouns for s in scores] == [[["chair"]], [["sofa"], ["sofa"]], [["bed"]]]
+    assert [s.coverage["cov>1%"] for s in scores] == [1.0, 1.0, 1.0]  # each names what it sees
+    assert [s.episode for s in scores] == ["a", "b", "c"]
+    # Div of consecutive captions follows the profit threshold too: chair then sofa, I = cos
+    c = cos(vec, "chair", "sofa")
+    turn = [EpisodeSpeech("t", (Caption(20, "a chair", {}), Caption(40, "a sofa", {})))]
+    assert score_episodes(turn, vectors=vec)[0].diversity == pytest.approx(1 - c / (2 - c))
+    assert score_episodes(turn, CaptionScoring(profit_threshold=c + 0.01), vec)[0].diversity == 1.0
+    bare = score_episodes(eps, CaptionScoring(thresholds=()), vec)
+    assert [s.coverage for s in bare] == [{}, {}, {}] and [s.loquacity for s in bare] == [1, 2, 1]
 
 
 def test_spacy_nouns_of_real_captions():
@@ -102,6 +127,9 @@ def test_area_thresholds_drop_the_right_categories(vec):
     assert s.coverage["cov>3%"] == pytest.approx(1 / 2)  # bed, chair
     assert s.coverage["cov>5%"] == pytest.approx(1.0)  # bed
     assert s.coverage["cov>10%"] == pytest.approx(1.0)
+    # "more than": a category at exactly a threshold's fraction is not in that threshold's c*
+    edge = score_episodes([_episode("e", ("a bed", {"bed": 0.2, "chair": 0.05}))], vectors=vec)[0]
+    assert edge.coverage["cov>3%"] == pytest.approx(1 / 2) and edge.coverage["cov>5%"] == pytest.approx(1.0)
 
 
 def test_edge_cases(vec):

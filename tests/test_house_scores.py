@@ -53,10 +53,38 @@ def test_table_three_of_a_hand_built_episode():
     assert (s.told, s.house_instances) == (4, 6)
 
 
+def test_table_three_scores_each_episode_on_its_own_captions():
+    """Three episodes scored in one pass, each on its own captions' nouns. By hand, in a house of
+    chair 1 and sofa 2 with one office:
+
+    a. in the office, "a chair and a sink", chair 1 in view: tells {1}, new; object nouns {chair,
+       sink}, matched 1: recall 1/2, precision 1/2, F1 1/2 (P = R); the office is not named: rooms
+       0/1; nothing told twice: no consistency; no repetition, 0/1.
+    b. "a sofa" three times, sofa 2 in view, in no room: tells {2}, then nothing new twice:
+       repetition 2/3; recall 1/2, precision 3/3, F1 2/3; sofa 2 named "sofa" three times:
+       consistency 1/1; rooms 0/1.
+    c. "a chair", chair 1 in view: recall 1/2, precision 1, F1 2/3, repetition 0/1.
+    Speech without a house has nothing to recall: no recall and no F1."""
+    from ex2_gym.metrics.house import score_houses
+
+    house = {"rooms": [[0, "office"]], "instances": [[1, "chair"], [2, "sofa"]]}
+    sofa = Caption(40, "a sofa", {}, ((2, "sofa", 0.3),), None)
+    a = EpisodeSpeech("a", (Caption(20, "a chair and a sink", {}, ((1, "chair", 0.2),), 0),), house)
+    b = EpisodeSpeech("b", (sofa, sofa, sofa), house)
+    c = EpisodeSpeech("c", (Caption(20, "a chair", {}, ((1, "chair", 0.2),), None),), house)
+    values = [(s.episode, s.told_recall, s.told_precision, s.house_f1, s.rooms_told, s.consistency, s.repetition,
+               s.told) for s in score_houses([a, b, c])]
+    assert values == [("a", 0.5, 0.5, pytest.approx(0.5), 0.0, None, 0.0, 1),
+                      ("b", 0.5, 1.0, pytest.approx(2 / 3), 0.0, 1.0, pytest.approx(2 / 3), 1),
+                      ("c", 0.5, 1.0, pytest.approx(2 / 3), 0.0, None, 0.0, 1)]
+    (bare,) = score_houses([EpisodeSpeech("d", c.captions)])
+    assert (bare.episode, bare.told_recall, bare.house_f1, bare.house_instances) == ("d", None, None, 0)
+
+
 def test_the_thresholds_decide_what_is_told():
     """An instance at exactly 1 % of the view is not told about (more than 1 % is); a noun
     names a category only at similarity 0.7 or more (couch–sofa is just under in GloVe 50-d)."""
-    from ex2_gym.metrics.house import NAME_SIMILARITY, TOLD_FRACTION, names, score_houses
+    from ex2_gym.metrics.house import NAME_SIMILARITY, TOLD_FRACTION, names, object_nouns, score_houses
     from ex2_gym.metrics.language import WordVectors
 
     assert (TOLD_FRACTION, NAME_SIMILARITY) == (0.01, 0.7)
@@ -67,6 +95,13 @@ def test_the_thresholds_decide_what_is_told():
     assert names(["tv"], ["tv_monitor"], vectors) == {"tv": "tv_monitor"}
     assert names(["kitchen", "chair"], ["chair", "sink"], vectors) == {"chair": "chair"}  # one-to-one, >= 0.7
     assert names(["doorway"], ["chair"], vectors) == {}
+    # the bound is inclusive: unit vectors (1, 0) and (0.7, √0.51) are at exactly 0.7
+    import numpy as np
+
+    exact = WordVectors(np.array([[1.0, 0.0], [0.7, np.sqrt(1 - 0.49)]]), ["sofa", "couch"])
+    assert exact.similarity(["couch"], ["sofa"])[0, 0] == NAME_SIMILARITY
+    assert names(["couch"], ["sofa"], exact) == {"couch": "sofa"}
+    assert object_nouns(["couch", "lamp"], exact) == {"couch"}  # what told precision counts
 
 
 def test_silence_and_sitting_still_score_low_and_missing_data_is_no_score():

@@ -56,6 +56,8 @@ def test_decisions_every_period_and_the_20_step_window():
     assert window_surprisal(s, 20) == s[:20].sum()
     assert window_surprisal(s, 40) == s[20:40].sum()
     assert window_surprisal(s, 10) == s[:10].sum()  # fewer than 20 steps so far
+    # summed in float64 whatever the input (float32 would lose the 1s next to 2^24)
+    assert window_surprisal(np.array([2.0**24, 1.0, 1.0], dtype=np.float32), 3) == 2.0**24 + 2
     sig = signals_of(40, 3, 0.4, s, scale=0.5)
     assert (sig.objects, sig.depth, sig.surprisal) == (3, 0.4, 0.5 * s[20:40].sum())
 
@@ -282,6 +284,58 @@ def test_navigation_only_records_still_read_and_refuse_table_two(tmp_path):
     assert "decisions" not in rec
     with pytest.raises(SpeechRecordError, match="rerun ex2-bench with --captioner"):
         check_captioned([rec], "run")
+
+
+def test_a_speaker_column_of_a_hand_built_record():
+    """What a column of Table II is made of: the captions a policy lets through keep their step,
+    text, view fractions, instances and room (older decisions have neither), blank captions are
+    dropped, the episode and its house stay with them; the column's measures are those of the
+    scoring asked for; a record without captions is refused naming where it came from."""
+    from ex2_gym.metrics.captions import Caption, CaptionScoring, EpisodeSpeech
+    from ex2_gym.metrics.speech import SpeechRecordError, speech_of, table_two
+    from ex2_gym.speaker import paper_scale
+
+    house = {"rooms": [[1, "bedroom"]], "instances": [[7, "bed"]]}
+    decisions = [{"step": 20, "objects": 0, "depth": 0.1, "text": "a wall", "category_fractions": {"wall": 0.9}},
+                 {"step": 40, "objects": 2, "depth": 0.6, "text": "a bed in a bedroom",
+                  "category_fractions": {"bed": 0.4}, "instances": [[7, "bed", 0.4]], "room": 1},
+                 {"step": 60, "objects": 3, "depth": 0.7, "text": "  ", "category_fractions": {}}]
+    record = {"version": 4, "episode": "e1", "captioner": {"spec": "hand"}, "house": house,
+              "surprisal": [0.5] * 60, "decisions": decisions}
+    bed = Caption(40, "a bed in a bedroom", {"bed": 0.4}, ((7, "bed", 0.4),), 1)
+    assert speech_of(record, make_policy("object", 1)) == EpisodeSpeech("e1", (bed,), house)
+    assert speech_of(record, make_policy("depth", 0.05)).captions == (Caption(20, "a wall", {"wall": 0.9}), bed)
+    # S at a decision: the shipped scale times the 20-step window, unless a scale is given
+    s = np.arange(1.0, 61.0)
+    assert signals_of(40, 2, 0.6, s) == SpeakerSignals(40, 2, 0.6, paper_scale() * s[20:40].sum())
+
+    (column,) = table_two([record], CaptionScoring(thresholds=(0.05,)), [make_policy("depth", 0.05)]).values()
+    assert set(column.values) == {"cov>5%", "p>5%", "f1>5%", "div", "loquacity"}  # no Table III: "a wall" predates it
+    assert column.values["loquacity"] == [2.0] and column.summary["loquacity"].mean == 2.0
+    # by hand: "a wall" shows no speaker category (P 0, no Cov, no F1); "a bed in a bedroom" sees
+    # the bed at 40 % > 5 %: I = 1, Cov 1/1, P 1/2 (nouns bed, bedroom), F1 2 (1/2)(1) / (3/2) = 2/3
+    assert column.values["cov>5%"] == [1.0] and column.values["p>5%"] == [0.25]
+    assert column.values["f1>5%"] == [pytest.approx(2 / 3)]
+    # the speech-records file of the column: Table III's fields only where the caption has them
+    from ex2_gym.metrics.speech_records import dump_speech_records, parse_speech_records
+
+    doc = dump_speech_records(column.speech)
+    assert doc["episodes"][0]["captions"] == [
+        {"step": 20, "text": "a wall", "category_fractions": {"wall": 0.9}},
+        {"step": 40, "text": "a bed in a bedroom", "category_fractions": {"bed": 0.4}, "instances": [[7, "bed", 0.4]],
+         "room": 1}]
+    assert parse_speech_records(json.loads(json.dumps(doc))) == column.speech
+
+    # records with captions from version 2 on; a navigation-only one (version 1, or no version) is refused
+    v2 = {k: v for k, v in record.items() if k != "house"} | {"version": 2}
+    older = table_two([v2], policies=[make_policy("depth", 0.05)])["depth>0.05"]
+    assert older.values["loquacity"] == [2.0] and "house" not in dump_speech_records(older.speech)["episodes"][0]
+    refusal = (r"^records: episode 'e1' has no captions \(a navigation-only record\); rerun ex2-bench with "
+               r"--captioner into a new --out folder$")
+    for navigation_only in (record | {"captioner": None}, record | {"version": 1},
+                            {k: v for k, v in record.items() if k != "version"}):
+        with pytest.raises(SpeechRecordError, match=refusal):
+            table_two([navigation_only])
 
 
 def test_the_captions_figure_keeps_every_caption_clear_of_the_row_below(tmp_path, monkeypatch):

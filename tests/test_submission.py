@@ -665,6 +665,8 @@ def test_row_disagreement_messages():
     assert row_disagreement(text, doc, replay()) == "episode e0: area 10.0 from the replay, '10.0' on the row"
     older = {"per_episode": [{"episode": "e0", "area": 10.0}]}
     assert row_disagreement(row, doc, older) == "episode e0: the row has objects, which the replay lacks"
+    oldest = {"per_episode": [{"episode": "e0"}]}
+    assert row_disagreement(row, doc, oldest) == "episode e0: the row has area, objects, which the replay lacks"
     # and each replayed episode's speech scores against the row's
     speech = {"episodes": ["e0", "e1"], "columns": {"depth>0.5": {"loquacity": [0.25, 0.5]}}}
     row["speech"] = {"per_episode": speech}
@@ -678,6 +680,20 @@ def test_row_disagreement_messages():
     spoken["speech"]["per_episode"]["episodes"] = ["e9"]
     assert row_disagreement(row, doc, spoken) == (
         "episode e9: speech depth>0.5 loquacity 0.25 from the replay, None on the row")
+
+
+def test_the_same_submission_is_the_same_bytes(tmp_path):
+    """A submission file is compact JSON in gzip with no time and no file name in its header, so
+    packing the same content again gives the same file (and the same SHA-256)."""
+    from ex2_gym.evaluation.submission import write_submission
+
+    doc = {"format": "ex2-submission", "episodes": [{"id": "e", "actions": "01"}]}
+    write_submission(doc, tmp_path / "a.ex2sub")
+    data = (tmp_path / "a.ex2sub").read_bytes()
+    # magic, deflate, no flags (so no name), modification time 0, "maximum compression", then the OS byte
+    assert data[:9] == b"\x1f\x8b\x08\x00\x00\x00\x00\x00\x02"
+    assert gzip.decompress(data) == b'{"format":"ex2-submission","episodes":[{"id":"e","actions":"01"}]}'
+    assert list(tmp_path.iterdir()) == [tmp_path / "a.ex2sub"]  # no temporary file left
 
 
 def test_pack_by_hand():
