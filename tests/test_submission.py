@@ -750,6 +750,9 @@ def test_pack_by_hand():
     # records written before the speaker period was recorded had the paper's 20 steps
     old = [{k: v for k, v in r.items() if k != "speaker_period"} for r in records]
     assert pack(old, set_doc, episodes, "mine", "", "standard")["speaker_period"] == 20
+    # and a run with another period carries its own
+    every15 = [record(i, speaker_period=15) for i in ids]
+    assert pack(every15, set_doc, episodes, "mine", "", "standard")["speaker_period"] == 15
     # five missing episodes are all named; a sixth is counted
     for n, more in ((5, ""), (6, " and 1 more")):
         with pytest.raises(SubmissionError, match=rf"misses {n} of the 8 .*test/00#04{more}\); finish"):
@@ -950,3 +953,169 @@ def test_submit_names_each_bad_argument_in_process(runs, tmp_path, capsys):
     next((tmp_path / "some" / "records").iterdir()).unlink()
     assert submit_main([str(tmp_path / "some"), "-o", str(out), "--split", str(runs["split"]), "--partial"]) == 0
     assert f"wrote {out}: partial submission of {results['name']!r}, {n - 1} of {n} episodes" in capsys.readouterr().out
+
+
+def test_the_first_disagreement_of_a_claim_by_hand():
+    """``first_disagreement`` walks the claimed fields in order (collisions, objects, poses, area,
+    surprisal), skips a field the claims leave out, names a count's disagreement for the episode,
+    a list of the wrong length or type by its length, and the first sample out of tolerance by its
+    step (area is sampled every 50 steps and at the last); ``_close`` takes numbers only, within
+    the tolerance inclusive."""
+    from ex2_gym.evaluation.submission import _close, first_disagreement
+
+    record = {"steps": 120, "collisions": 2, "objects_seen": 5,
+              "poses": [[0.0, 0.0, 0.0], [0.25, 0.0, 0.0], [0.25, 0.25, 1.5]],
+              "area_seen": [0.0, 2.0, 3.0], "surprisal": [0.0, 0.25, 0.125]}
+    claim = {k: copy.deepcopy(v) for k, v in record.items() if k != "steps"}
+    assert first_disagreement(claim, record) is None
+    assert first_disagreement(None, record) is None and first_disagreement({}, record) is None
+
+    def differs(**edit: object) -> dict | None:
+        return first_disagreement(claim | edit, record)
+
+    assert differs(collisions=3) == {"field": "collisions", "step": None, "submitted": 3, "replay": 2}
+    assert differs(objects_seen=4) == {"field": "objects_seen", "step": None, "submitted": 4, "replay": 5}
+    assert differs(collisions=3, surprisal=[9.0, 9.0, 9.0])["field"] == "collisions"  # the first field in order
+    without_collisions = {k: v for k, v in claim.items() if k != "collisions"}
+    assert first_disagreement(without_collisions | {"surprisal": [0.0, 0.25, 9.0]}, record) == \
+        {"field": "surprisal", "step": 3, "submitted": 9.0, "replay": 0.125}
+    assert differs(poses=record["poses"][:2]) == {"field": "poses", "step": None, "submitted": "list of 2",
+                                                  "replay": "list of 3"}
+    assert differs(area_seen=5.0) == {"field": "area_seen", "step": None, "submitted": "float of 0",
+                                      "replay": "list of 3"}
+    assert differs(poses=[[0.0, 0.0, 0.0], [0.25, 0.0, 0.0], [0.25, 0.5, 1.5]]) == \
+        {"field": "poses", "step": 3, "submitted": [0.25, 0.5, 1.5], "replay": [0.25, 0.25, 1.5]}
+    # area samples: the second is at step 100, the third at the episode's last step (120, not 150)
+    assert differs(area_seen=[0.0, 2.5, 3.0])["step"] == 100
+    assert differs(area_seen=[0.0, 2.0, 3.5])["step"] == 120
+    assert differs(area_seen=[1.0, 2.0, 3.0])["step"] == 50
+    assert differs(surprisal=[0.0, 0.5, 0.125])["step"] == 2
+    # each field's tolerance is inclusive: poses 2e-3, area 0.0125 m², surprisal 0.05
+    assert differs(area_seen=[0.0125, 2.0, 3.0], surprisal=[0.05, 0.25, 0.125],
+                   poses=[[0.0, 0.002, 0.0], [0.25, 0.0, 0.0], [0.25, 0.25, 1.5]]) is None
+    assert differs(area_seen=[0.0126, 2.0, 3.0]) == {"field": "area_seen", "step": 50, "submitted": 0.0126,
+                                                     "replay": 0.0}
+    assert differs(surprisal=[0.051, 0.25, 0.125])["field"] == "surprisal"
+    assert _close(0.05, 0.0, 0.05) and _close(1, 1.0, 0.0) and _close(-0.05, 0.0, 0.05)
+    assert not _close(0.0501, 0.0, 0.05) and not _close(-0.0501, 0.0, 0.05)
+    for not_a_number in ("0", None, True, False, float("nan"), float("inf"), [0.0], {"x": 0.0}):
+        assert not _close(not_a_number, 0.0, 1.0), not_a_number
+    assert _close([1.0, [2.0, 3.0]], [1.0, [2.0, 3.0]], 0.0)
+    assert not _close([1.0], [1.0, 2.0], 1.0) and not _close(1.0, [1.0], 1.0) and not _close("ab", ["a", "b"], 1.0)
+    assert not _close([1.0, 2.5], [1.0, 2.0], 0.1) and not _close([2.5, 1.0], [2.0, 1.0], 0.1)
+
+
+def test_the_episodes_a_replay_keeps():
+    """``--episodes N`` keeps the first N of the submission's episodes, ``--episode ID`` those
+    named (in the submission's order), both together the first N of those named; zero or fewer,
+    and an unknown id, are one message each naming the argument and its value."""
+    from types import SimpleNamespace
+
+    from ex2_gym.evaluation.arguments import UsageError
+    from ex2_gym.evaluation.scoring import _chosen
+
+    eps = [SimpleNamespace(id=f"val/00#{k:02d}") for k in range(5)]
+    assert _chosen(eps, None, [], "s.ex2sub") == eps
+    assert _chosen(eps, 1, [], "s.ex2sub") == eps[:1]
+    assert _chosen(eps, 3, [], "s.ex2sub") == eps[:3]
+    assert _chosen(eps, 9, [], "s.ex2sub") == eps
+    assert _chosen(eps, None, ["val/00#03", "val/00#01"], "s.ex2sub") == [eps[1], eps[3]]
+    assert _chosen(eps, 1, ["val/00#03", "val/00#01"], "s.ex2sub") == [eps[1]]
+    for bad in (0, -2):
+        with pytest.raises(UsageError) as err:
+            _chosen(eps, bad, [], "s.ex2sub")
+        assert str(err.value) == f"--episodes {bad}: expected a positive number of episodes to replay"
+    with pytest.raises(UsageError) as err:
+        _chosen(eps, None, ["val/00#01", "val/09#00", "val/09#01"], "s.ex2sub")
+    assert str(err.value) == ("--episode 'val/09#00': s.ex2sub holds no such episode (it holds 5, e.g. val/00#00, "
+                              "val/00#01, val/00#02)")
+
+
+def test_a_replay_folder_holds_the_replay_of_one_submission(tmp_path):
+    """A new replay folder gets a ``run.json`` naming the submission; the same submission
+    resumes there, and any other one (or a ``run.json`` that is not JSON) is refused naming the
+    folder and the fix."""
+    from ex2_gym.evaluation.arguments import UsageError
+    from ex2_gym.evaluation.scoring import _check_replay_folder
+
+    meta = {"submission_sha256": "ab" * 32, "agent": {"name": "mine", "spec": "my_agent", "options": {}},
+            "episode_set": {"name": "val", "checksum": "c"}}
+    out = tmp_path / "replay"
+    out.mkdir()
+    _check_replay_folder(out, meta)
+    assert (out / "run.json").read_text() == json.dumps(meta, indent=1) + "\n"
+    _check_replay_folder(out, meta)  # the same submission: resumes
+    assert (out / "run.json").read_text() == json.dumps(meta, indent=1) + "\n"
+    message = f"{out} holds the replay of another submission; pass another --out"
+    for other in (meta | {"submission_sha256": "cd" * 32}, meta | {"agent": meta["agent"] | {"name": "yours"}}):
+        with pytest.raises(UsageError) as err:
+            _check_replay_folder(out, other)
+        assert str(err.value) == message
+    for damaged in (b"not json", b"\xff\xfe\x00", b"[]"):
+        (out / "run.json").write_bytes(damaged)
+        with pytest.raises(UsageError) as err:
+            _check_replay_folder(out, meta)
+        assert str(err.value) == message
+        assert (out / "run.json").read_bytes() == damaged  # nothing already written is lost
+
+
+def test_an_episodes_actions_and_captions_are_checked_by_hand():
+    """``check_submission`` on a hand-built set of three 4-step episodes: each refusal is the one
+    message naming the file, the episode or the field, its value and the fix."""
+    from types import SimpleNamespace
+
+    from ex2_gym.evaluation.submission import SubmissionError, check_submission
+
+    set_doc = {"name": "s3", "checksum": "0123456789abcdef" * 4, "steps": 4}
+    ids = ["val/00#00", "val/00#01", "val/01#00"]
+    set_episodes = [SimpleNamespace(id=i) for i in ids]
+    base = {"format": "ex2-submission", "version": 1, "package": {"name": "ex2-gym", "version": "1"},
+            "agent": {"name": "mine", "spec": "my_agent", "options": {}, "track": "standard"},
+            "episode_set": {"name": "s3", "checksum": set_doc["checksum"]}, "steps": 4, "speaker_period": 2,
+            "episodes": [{"id": i, "actions": "0120"} for i in ids]}
+    captioner = {"spec": "my.captioner", "options": {}, "resolution": [64, 64], "privileged": False}
+    said = [{"step": 2, "text": "a bed"}, {"step": 4, "text": "a sofa"}]
+
+    def refusal(doc: dict) -> str:
+        with pytest.raises(SubmissionError) as err:
+            check_submission(doc, "s.ex2sub", set_doc, set_episodes)
+        return str(err.value)
+
+    def edited(**episode: object) -> dict:
+        doc = copy.deepcopy(base)
+        doc["episodes"][1].update(episode)
+        return doc
+
+    check_submission(base, "s.ex2sub", set_doc, set_episodes)
+    check_submission(base | {"captioner": captioner, "episodes": [e | {"captions": said} for e in base["episodes"]]},
+                     "s.ex2sub", set_doc, set_episodes)
+    at = "s.ex2sub: episode 'val/00#01'"
+    must = f"{at}: field 'actions' must be 4 characters of 0 (forward), 1 (left) and 2 (right); got "
+    assert refusal(edited(actions="012")) == must + "3 characters"
+    assert refusal(edited(actions="01200")) == must + "5 characters"
+    assert refusal(edited(actions="0193")) == must + "4 characters with ['3', '9']"
+    assert refusal(edited(actions="abcde")) == must + "5 characters with ['a', 'b', 'c']"
+    assert refusal(edited(captions=said)) == f"{at}: has 'captions' but the submission names no 'captioner'"
+    spoken = base | {"captioner": captioner, "episodes": [e | {"captions": said} for e in base["episodes"]]}
+    spoken["episodes"][1] = {"id": ids[1], "actions": "0120"}
+    assert refusal(spoken) == (f"{at}: field 'captions' is missing; a submission with a 'captioner' holds one "
+                               "caption per speaker decision")
+    spoken["episodes"][1]["captions"] = said[:1]
+    assert refusal(spoken) == (f"{at}: captions must come one per speaker decision, at steps 2, 4, ... 4, in "
+                               "order; got 1 of 2")
+    assert refusal(edited(id="val/07#00")) == "s.ex2sub: episode 'val/07#00' is not in set 's3'"
+    twice = copy.deepcopy(base)
+    twice["episodes"][2] = copy.deepcopy(twice["episodes"][0])
+    assert refusal(twice) == "s.ex2sub: episode 'val/00#00' appears twice"
+    assert refusal(base | {"episodes": base["episodes"][:1]}) == (
+        "s.ex2sub: misses 2 episodes of set 's3' (val/00#01, val/01#00) but is not marked 'partial'; pack the whole "
+        "run, or pack it with --partial")
+    check_submission(base | {"episodes": base["episodes"][:2], "partial": True}, "s.ex2sub", set_doc, set_episodes)
+    assert refusal(base | {"partial": True}) == ("s.ex2sub: is marked 'partial' but covers the whole set; pack it "
+                                                 "again without --partial")
+    assert refusal(base | {"episode_set": {"name": "val", "checksum": set_doc["checksum"]}}) == (
+        "s.ex2sub: field 'episode_set.name' is 'val', the set given is 's3'")
+    assert refusal(base | {"episode_set": {"name": "s3", "checksum": "fedcba9876543210" * 4}}) == (
+        "s.ex2sub: field 'episode_set.checksum' fedcba9876543210... does not match the shipped set 's3' "
+        "(0123456789abcdef...): the run used another version of the set; run the agent on the shipped set again")
+    assert refusal(base | {"steps": 5}) == "s.ex2sub: field 'steps' is 5, set 's3' has 4"
