@@ -222,7 +222,7 @@ def test_how_a_run_moved_counts_forward_steps_reversals_and_collisions():
     line = motion_line([dither, {"actions": "0000", "collisions": 0}])
     assert "70 % forward steps, 20 % turns that undo the turn before, 1 collisions per episode" in line
     assert "(25 % of all its forward steps)" in line  # 2 collisions in 8 forward steps
-    assert motion({"actions": "", "collisions": 0})["forward"] == 0.0
+    assert motion({"actions": "", "collisions": 0}) == {"forward": 0.0, "reversals": 0.0, "collisions": 0.0}
 
 
 def test_runs_compare_episode_by_episode(tmp_path, capsys):
@@ -343,6 +343,10 @@ def test_coverage_ratio_and_budgets_by_hand():
     assert coverage_ratio(a) == 0.5 and coverage_ratio(a, 250) == 5.0 / 40.0
     scores = episode_scores(a)
     assert (scores["area_100"], scores["coverage_500"], scores["coverage"]) == (2.0, 0.25, 0.5)
+    assert scores["objects"] == 0.5  # 1 of the house's 2 objects
+    assert scores["explore_surprisal"] == 0.0  # no surprisal and nothing new: 0, not "not recorded"
+    assert episode_scores({k: v for k, v in a.items() if k != "new_area"})["explore_surprisal"] is None  # older records
+    assert episode_scores(a | {"objects_seen": 0, "objects_total": 0})["objects"] is None  # a house with none
     old = record([1.0] * 20, None)  # a record before version 4: no explorable floor, no ratio
     assert coverage_ratio(old) is None and episode_scores(old)["area_250"] == 1.0
     b = record([3.0 * (k + 1) for k in range(20)], 60.0)

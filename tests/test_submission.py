@@ -1095,6 +1095,7 @@ def test_an_episodes_actions_and_captions_are_checked_by_hand():
     assert refusal(edited(actions="01200")) == must + "5 characters"
     assert refusal(edited(actions="0193")) == must + "4 characters with ['3', '9']"
     assert refusal(edited(actions="abcde")) == must + "5 characters with ['a', 'b', 'c']"
+    assert refusal(edited(actions="0X20")) == must + "4 characters with ['X']"
     assert refusal(edited(captions=said)) == f"{at}: has 'captions' but the submission names no 'captioner'"
     spoken = base | {"captioner": captioner, "episodes": [e | {"captions": said} for e in base["episodes"]]}
     spoken["episodes"][1] = {"id": ids[1], "actions": "0120"}
@@ -1103,6 +1104,9 @@ def test_an_episodes_actions_and_captions_are_checked_by_hand():
     spoken["episodes"][1]["captions"] = said[:1]
     assert refusal(spoken) == (f"{at}: captions must come one per speaker decision, at steps 2, 4, ... 4, in "
                                "order; got 1 of 2")
+    spoken["episodes"][1]["captions"] = [said[0], {"step": 4, "text": 7}]
+    assert refusal(spoken) == (f"captioner 'my.captioner' returned a int (7) at {at}; captions must be strings (an "
+                               "empty string says nothing)")
     assert refusal(edited(id="val/07#00")) == "s.ex2sub: episode 'val/07#00' is not in set 's3'"
     twice = copy.deepcopy(base)
     twice["episodes"][2] = copy.deepcopy(twice["episodes"][0])
@@ -1110,6 +1114,22 @@ def test_an_episodes_actions_and_captions_are_checked_by_hand():
     assert refusal(base | {"episodes": base["episodes"][:1]}) == (
         "s.ex2sub: misses 2 episodes of set 's3' (val/00#01, val/01#00) but is not marked 'partial'; pack the whole "
         "run, or pack it with --partial")
+    eight = [SimpleNamespace(id=f"val/00#{k:02d}") for k in range(8)]
+    with pytest.raises(SubmissionError) as err:
+        check_submission(base | {"episodes": base["episodes"][:1]}, "s.ex2sub", set_doc, eight)
+    assert str(err.value) == ("s.ex2sub: misses 7 episodes of set 's3' (val/00#01, val/00#02, val/00#03, val/00#04, "
+                              "val/00#05 and 2 more) but is not marked 'partial'; pack the whole run, or pack it with "
+                              "--partial")
+    for given, shown in ((3, "val/00#03, val/00#04, val/00#05, val/00#06, val/00#07"),
+                         (2, "val/00#02, val/00#03, val/00#04, val/00#05, val/00#06 and 1 more")):
+        with pytest.raises(SubmissionError) as err:  # five missing are all named, a sixth is counted
+            check_submission(base | {"episodes": [{"id": e.id, "actions": "0120"} for e in eight[:given]]},
+                             "s.ex2sub", set_doc, eight)
+        assert str(err.value) == (f"s.ex2sub: misses {8 - given} episodes of set 's3' ({shown}) but is not marked "
+                                  "'partial'; pack the whole run, or pack it with --partial")
+    assert refusal({"format": "ex2-results"}) == ("s.ex2sub: holds a format 'ex2-results', not a submission (field "
+                                                  "'format' must be 'ex2-submission'); pack a run with ex2-bench submit")
+    assert refusal({k: v for k, v in base.items() if k != "agent"}) == "s.ex2sub: field 'agent' is missing"
     check_submission(base | {"episodes": base["episodes"][:2], "partial": True}, "s.ex2sub", set_doc, set_episodes)
     assert refusal(base | {"partial": True}) == ("s.ex2sub: is marked 'partial' but covers the whole set; pack it "
                                                  "again without --partial")
