@@ -119,7 +119,8 @@ def test_a_replay_of_some_episodes_re_verifies_the_row_they_came_from(runs, tmp_
     assert [p["episode"] for p in json.loads((tmp_path / "one" / "results.json").read_text())["per_episode"]] == \
         [ids[-1]]
     for extra, said in ((["--episodes", "0"], "--episodes 0: expected a positive number"),
-                        (["--episode", "val/99#9"], "--episode 'val/99#9': ")):
+                        (["--episode", "val/99#9"], f"--episode 'val/99#9': {sub} holds no such episode (it holds 4"),
+                        (["--device", "tpu"], "--device 'tpu': expected")):
         with pytest.raises(SystemExit):
             _score(runs, sub, tmp_path / "bad", *extra)
         assert said in capsys.readouterr().err
@@ -1139,3 +1140,31 @@ def test_an_episodes_actions_and_captions_are_checked_by_hand():
         "s.ex2sub: field 'episode_set.checksum' fedcba9876543210... does not match the shipped set 's3' "
         "(0123456789abcdef...): the run used another version of the set; run the agent on the shipped set again")
     assert refusal(base | {"steps": 5}) == "s.ex2sub: field 'steps' is 5, set 's3' has 4"
+
+
+def test_a_replay_runs_under_the_submissions_and_the_sets_settings():
+    """``replay_spec``: the agent's names, each episode's actions and captions, the captioner's
+    record block, the speaker period and noise from the submission; the steps and the scene
+    loading from the set; the scenes' root and the device as given. Absent noise is "none",
+    absent scene options are none."""
+    from ex2_gym.evaluation.run import Replay, RunSpec
+    from ex2_gym.evaluation.scoring import replay_spec
+
+    captioner = {"spec": "my.captioner", "options": {"beam": 3}, "resolution": [64, 48], "privileged": False}
+    doc = {"agent": {"name": "mine", "spec": "my_agent:Agent", "options": {"k": 2}, "track": "noisy"},
+           "speaker_period": 15, "noise": "locobot", "captioner": captioner,
+           "episodes": [{"id": "hm/0#0", "actions": "0120", "captions": [{"step": 15, "text": "a bed"}]},
+                        {"id": "hm/0#1", "actions": "2210", "captions": []}]}
+    set_doc = {"name": "hm", "checksum": "ab" * 32, "steps": 4, "scene_format": "obj", "scene_options": {"up": "y"}}
+    spec = replay_spec(doc, set_doc, "/data/scenes", "cuda:1")
+    assert spec == RunSpec("my_agent:Agent", {"k": 2}, {"name": "hm", "checksum": "ab" * 32}, 4,
+                           scene_format="obj", scene_options={"up": "y"}, speaker_period=15,
+                           scene_root="/data/scenes", device="cuda:1", noise="locobot",
+                           replay=Replay({"hm/0#0": "0120", "hm/0#1": "2210"}, {"hm/0#0": ["a bed"], "hm/0#1": []},
+                                         captioner))
+    plain = replay_spec({**{k: v for k, v in doc.items() if k != "noise"}, "captioner": None,
+                         "episodes": [{"id": "v/0#0", "actions": "00"}]},
+                        {"name": "v", "checksum": "c", "steps": 2}, None, "cpu")
+    assert (plain.noise, plain.scene_format, plain.scene_options, plain.scene_root, plain.device) == \
+        ("none", None, {}, None, "cpu")
+    assert plain.replay == Replay({"v/0#0": "00"}, {"v/0#0": []}, None)

@@ -22,10 +22,13 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any, Final, Literal, NoReturn
+from typing import TYPE_CHECKING, Any, Final, Literal, NoReturn
 
 from ex2_gym.evaluation.arguments import UsageError
 from ex2_gym.schema import Document, parse_json, validate
+
+if TYPE_CHECKING:
+    from ex2_gym.evaluation.run import RunSpec
 
 
 def _fail(parser: argparse.ArgumentParser, msg: str) -> NoReturn:
@@ -373,13 +376,31 @@ def _check_score_args(args: argparse.Namespace) -> None:
                          "drop --ray-address to replay in local processes")
 
 
+def replay_spec(doc: dict[str, Any], set_doc: dict[str, Any], root: str | None, device: str) -> RunSpec:
+    """The run that replays the checked submission ``doc``: its agent's spec and options (names
+    only: the agent is never imported), each episode's actions and captions and its captioner's
+    record block (:class:`~ex2_gym.evaluation.run.Replay`), its speaker period and noise preset,
+    and its set's steps and scene loading (format, options, the scenes' root ``root``), on
+    ``device``."""
+    from ex2_gym.evaluation.run import Replay, RunSpec
+
+    agent = doc["agent"]
+    replay = Replay({e["id"]: e["actions"] for e in doc["episodes"]},
+                    {e["id"]: [c["text"] for c in e.get("captions") or []] for e in doc["episodes"]},
+                    doc["captioner"])
+    return RunSpec(agent["spec"], agent["options"], {"name": set_doc["name"], "checksum": set_doc["checksum"]},
+                   set_doc["steps"], scene_format=set_doc.get("scene_format"),
+                   scene_options=set_doc.get("scene_options") or {}, speaker_period=doc["speaker_period"],
+                   scene_root=root, replay=replay, device=device, noise=doc.get("noise") or "none")
+
+
 def _score(args: argparse.Namespace) -> int:
     """Replay the submission, compare its claims, score it and write the replay's outputs."""
     from ex2_gym.evaluation.arguments import output_folder_problem
     from ex2_gym.evaluation.html import write_run_report
     from ex2_gym.evaluation.records import EpisodeRecordError, read_run_records, split_recorded
     from ex2_gym.evaluation.report import run_markdown, score_records, trajectory_figure
-    from ex2_gym.evaluation.run import EpisodeFailedError, Replay, RunSpec, run_episodes
+    from ex2_gym.evaluation.run import EpisodeFailedError, run_episodes
     from ex2_gym.evaluation.submission import content_sha256, describe_disagreement, first_disagreement
     from ex2_gym.metrics.speech_records import write_json
 
@@ -397,13 +418,9 @@ def _score(args: argparse.Namespace) -> int:
     name = agent["name"]
     submitted = {e["id"]: e for e in doc["episodes"]}
     episodes = _chosen([e for e in set_episodes if e.id in submitted], args.episodes, args.episode, where)
-    replay = Replay({i: e["actions"] for i, e in submitted.items()},
-                    {i: [c["text"] for c in e.get("captions") or []] for i, e in submitted.items()},
-                    doc["captioner"])
-    spec = RunSpec(agent["spec"], agent["options"], {"name": set_doc["name"], "checksum": set_doc["checksum"]},
-                   set_doc["steps"], scene_format=set_doc.get("scene_format"),
-                   scene_options=set_doc.get("scene_options") or {}, speaker_period=doc["speaker_period"],
-                   scene_root=root, replay=replay, device=device, noise=doc.get("noise") or "none")
+    spec = replay_spec(doc, set_doc, root, device)
+    replay = spec.replay
+    assert replay is not None
     out = args.out or Path("bench-runs") / f"score-{name}-{set_doc['name']}"
     problem = output_folder_problem(out)
     if problem:
