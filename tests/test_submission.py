@@ -1128,8 +1128,9 @@ def test_an_episodes_actions_and_captions_are_checked_by_hand():
                              "s.ex2sub", set_doc, eight)
         assert str(err.value) == (f"s.ex2sub: misses {8 - given} episodes of set 's3' ({shown}) but is not marked "
                                   "'partial'; pack the whole run, or pack it with --partial")
-    assert refusal({"format": "ex2-results"}) == ("s.ex2sub: holds a format 'ex2-results', not a submission (field "
-                                                  "'format' must be 'ex2-submission'); pack a run with ex2-bench submit")
+    assert refusal({"format": "ex2-results"}) == (
+        "s.ex2sub: holds a format 'ex2-results', not a submission (field 'format' must be 'ex2-submission'); pack a "
+        "run with ex2-bench submit")
     assert refusal({k: v for k, v in base.items() if k != "agent"}) == "s.ex2sub: field 'agent' is missing"
     check_submission(base | {"episodes": base["episodes"][:2], "partial": True}, "s.ex2sub", set_doc, set_episodes)
     assert refusal(base | {"partial": True}) == ("s.ex2sub: is marked 'partial' but covers the whole set; pack it "
@@ -1168,3 +1169,48 @@ def test_a_replay_runs_under_the_submissions_and_the_sets_settings():
     assert (plain.noise, plain.scene_format, plain.scene_options, plain.scene_root, plain.device) == \
         ("none", None, {}, None, "cpu")
     assert plain.replay == Replay({"v/0#0": "00"}, {"v/0#0": []}, None)
+
+
+def test_a_replay_resumes_only_records_of_its_own_actions_and_captions(runs, tmp_path, capsys, monkeypatch):
+    """A replay folder whose ``run.json`` names this submission and whose records hold its own
+    actions and captions resumes them all (said so, and nothing replayed); a record with
+    another caption is refused naming the episode. Without ``--out`` the replay goes to
+    ``bench-runs/score-<agent>-<set>``; an ``--out`` that is not a run folder is refused naming it."""
+    import shutil
+
+    sub = runs["cap"].with_suffix(".ex2sub")
+    doc, sha = read_submission(sub)
+
+    def folder(name: str) -> object:
+        out = tmp_path / name
+        shutil.copytree(runs["cap"] / "records", out / "records")
+        (out / "run.json").write_text(json.dumps({"submission_sha256": sha, "agent": doc["agent"],
+                                                  "episode_set": doc["episode_set"]}))
+        return out
+
+    capsys.readouterr()
+    assert _score(runs, sub, folder("own")) == 0
+    assert "resuming: 4 of 4 episodes already replayed in" in capsys.readouterr().err
+    results = json.loads((tmp_path / "own" / "results.json").read_text())
+    assert results["verification"]["resumed_episodes"] == 4
+    assert results["speech"] == json.loads((runs["cap"] / "results.json").read_text())["speech"]
+    other = folder("other")
+    victim = sorted((other / "records").glob("*.json"))[1]
+    rec = json.loads(victim.read_text())
+    rec["decisions"][0]["text"] = "a dragon"
+    victim.write_text(json.dumps(rec))
+    with pytest.raises(SystemExit):
+        _score(runs, sub, other)
+    assert "not the replay of this submission: other actions or captions" in capsys.readouterr().err
+    (tmp_path / "notes" / "mine.txt").parent.mkdir()
+    (tmp_path / "notes" / "mine.txt").write_text("x")
+    with pytest.raises(SystemExit):
+        _score(runs, sub, tmp_path / "notes")
+    assert f"--out {str(tmp_path / 'notes')!r} holds files but no run.json or records/" in capsys.readouterr().err
+    assert [p.name for p in (tmp_path / "notes").iterdir()] == ["mine.txt"]  # nothing in it was changed
+    monkeypatch.chdir(tmp_path)
+    nav = runs["nav"].with_suffix(".ex2sub")
+    assert bench(["score", str(nav), "--split", str(runs["split"]), "--episodes", "1"]) == 0
+    name = read_submission(nav)[0]["agent"]["name"]
+    meta = json.loads((tmp_path / "bench-runs" / f"score-{name}-subset" / "run.json").read_text())
+    assert meta["agent"]["name"] == name
