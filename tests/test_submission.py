@@ -1201,7 +1201,8 @@ def test_a_replay_resumes_only_records_of_its_own_actions_and_captions(runs, tmp
     victim.write_text(json.dumps(rec))
     with pytest.raises(SystemExit):
         _score(runs, sub, other)
-    assert "not the replay of this submission: other actions or captions" in capsys.readouterr().err
+    assert (f"{victim}: recorded for another episode or run (not the replay of this submission: other actions or "
+            "captions); pass another --out") in capsys.readouterr().err
     (tmp_path / "notes" / "mine.txt").parent.mkdir()
     (tmp_path / "notes" / "mine.txt").write_text("x")
     with pytest.raises(SystemExit):
