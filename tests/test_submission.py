@@ -1190,7 +1190,9 @@ def test_a_replay_resumes_only_records_of_its_own_actions_and_captions(runs, tmp
 
     capsys.readouterr()
     assert _score(runs, sub, folder("own")) == 0
-    assert "resuming: 4 of 4 episodes already replayed in" in capsys.readouterr().err
+    assert (f"resuming: 4 of 4 episodes already replayed in {tmp_path / 'own'} (records this command did not write: "
+            "the results say so, and are never verified against a row or published; a new --out replays them all)\n"
+            ) in capsys.readouterr().err
     results = json.loads((tmp_path / "own" / "results.json").read_text())
     assert results["verification"]["resumed_episodes"] == 4
     assert results["speech"] == json.loads((runs["cap"] / "results.json").read_text())["speech"]
