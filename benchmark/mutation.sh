@@ -10,13 +10,23 @@
 #   MUTANTS="ex2_gym.metrics.stats*" benchmark/mutation.sh # only these mutants (mutmut's names)
 #   mutmut show NAME; mutmut browse                        # a survivor, and all of them
 # mutmut keeps its state in mutants/ (git-ignored): a run resumes; rm -rf mutants/ starts afresh.
+# Each run ends by packing its verdicts (mutants/**/*.meta and mutmut-stats.json, 0.2 MB) into
+# benchmark/mutation-state.tar.gz, committed: the record behind docs/development.md's figures,
+# and what a fresh machine resumes from (with no mutants/, the run unpacks it first; mutmut then
+# keeps each verdict whose function and tests are unchanged, and re-tests the rest).
 # Subprocess tests never see a mutant (they import the installed package), so only in-process
 # tests kill mutants; that is why the selection leaves test_bad_input's command runs out.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 python -c "import mutmut" 2>/dev/null || pip install "mutmut==3.10.0"
+STATE=benchmark/mutation-state.tar.gz
+if [ ! -d mutants ] && [ -f "$STATE" ]; then
+  mkdir mutants && tar -xzf "$STATE" -C mutants && echo "resuming from the verdicts in $STATE"
+fi
 # shellcheck disable=SC2086
 OMP_NUM_THREADS=1 mutmut run --max-children "${JOBS:-2}" ${MUTANTS:-} || true
+(cd mutants && find . \( -name '*.meta' -o -name mutmut-stats.json \) | LC_ALL=C sort |
+  tar --owner=0 --group=0 --mtime=@0 -cf - -T - | gzip -n -9) > "$STATE.tmp" && mv "$STATE.tmp" "$STATE"
 mutmut export-cicd-stats >/dev/null
 python - <<'PY'
 import json
