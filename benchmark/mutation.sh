@@ -10,7 +10,7 @@
 #   MUTANTS="ex2_gym.metrics.stats*" benchmark/mutation.sh # only these mutants (mutmut's names)
 #   mutmut show NAME; mutmut browse                        # a survivor, and all of them
 # mutmut keeps its state in mutants/ (git-ignored): a run resumes; rm -rf mutants/ starts afresh.
-# Each run ends by packing its verdicts (mutants/**/*.meta and mutmut-stats.json, 0.2 MB) into
+# Each run ends by packing its verdicts (mutants/**/*.meta and mutmut-stats.json, 0.1 MB gzipped) into
 # benchmark/mutation-state.tar.gz, committed: the record behind docs/development.md's figures,
 # and what a fresh machine resumes from (with no mutants/, the run unpacks it first; mutmut then
 # keeps each verdict whose function and tests are unchanged, and re-tests the rest).
