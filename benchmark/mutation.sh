@@ -25,8 +25,10 @@ if [ ! -d mutants ] && [ -f "$STATE" ]; then
 fi
 # shellcheck disable=SC2086
 OMP_NUM_THREADS=1 mutmut run --max-children "${JOBS:-2}" ${MUTANTS:-} || true
-(cd mutants && find . \( -name '*.meta' -o -name mutmut-stats.json \) | LC_ALL=C sort |
-  tar --owner=0 --group=0 --mtime=@0 -cf - -T - | gzip -n -9) > "$STATE.tmp" && mv "$STATE.tmp" "$STATE"
+if [ -d mutants ]; then  # mutmut may stop before making it; then the committed verdicts stay as they are
+  (cd mutants && find . \( -name '*.meta' -o -name mutmut-stats.json \) | LC_ALL=C sort |
+    tar --owner=0 --group=0 --mtime=@0 -cf - -T - | gzip -n -9) > "$STATE.tmp" && mv "$STATE.tmp" "$STATE"
+fi
 mutmut export-cicd-stats >/dev/null
 python - <<'PY'
 import json
