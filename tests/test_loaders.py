@@ -373,7 +373,7 @@ def test_ex2_scene_bad_input_is_a_clear_message(tmp_path, capsys):
     assert "x.txt: unrecognised scene file" in err and "Traceback" not in err
 
 
-def test_episode_sets_on_dataset_scenes_run_in_ex2_bench(tmp_path):
+def test_episode_sets_on_dataset_scenes_run_in_ex2_bench(tmp_path, monkeypatch, capsys):
     import shutil
     import subprocess
     import sys
@@ -414,6 +414,23 @@ def test_episode_sets_on_dataset_scenes_run_in_ex2_bench(tmp_path):
     res = bench("--out", str(tmp_path / "run2"), env=os.environ | {"EX2_SCENE_ROOT": str(data)})
     assert res.returncode == 0, res.stderr
     assert json.loads((tmp_path / "run2" / "results.json").read_text())["summary"] == results["summary"]
+
+    # its submission replays on a third machine's copy, found through score's own --scene-root
+    from ex2_gym.evaluation.cli import main as bench_main
+
+    sub = tmp_path / "run.ex2sub"
+    assert bench_main(["submit", str(tmp_path / "run"), "-o", str(sub), "--split", str(out)]) == 0
+    monkeypatch.delenv("EX2_SCENE_ROOT", raising=False)
+    third = tmp_path / "third"
+    shutil.copytree(data, third)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exited:
+        bench_main(["score", str(sub), "--split", str(out), "--out", str(tmp_path / "replay")])
+    assert exited.value.code == 2 and "pass --scene-root DIR" in capsys.readouterr().err
+    assert bench_main(["score", str(sub), "--split", str(out), "--scene-root", str(third),
+                       "--out", str(tmp_path / "replay")]) == 0
+    replayed = json.loads((tmp_path / "replay" / "results.json").read_text())
+    assert replayed["summary"] == results["summary"]
 
 
 # -- errors -------------------------------------------------------------------------------
