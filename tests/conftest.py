@@ -2,11 +2,21 @@ from __future__ import annotations
 
 import os
 import tempfile
+import threading
 
 import pytest
+from tqdm import tqdm
 
 # Build scenes into a fresh cache for the test session, never the user's.
 os.environ["EX2_GYM_CACHE"] = tempfile.mkdtemp(prefix="ex2-gym-test-cache-")
+
+# mutmut (benchmark/mutation.sh) forks each mutant's test run from one process. tqdm's default
+# write lock holds a multiprocessing semaphore that every fork shares: a run that ended holding it
+# (a mutant whose bar fails to draw, or a run killed at its timeout) left every later run hung at
+# its first bar. A thread lock is copied into each fork instead; with no monitor thread, no other
+# thread can hold it when the fork happens.
+tqdm.set_lock(threading.RLock())
+tqdm.monitor_interval = 0
 
 
 @pytest.fixture(scope="session")
