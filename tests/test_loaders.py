@@ -415,19 +415,17 @@ def test_episode_sets_on_dataset_scenes_run_in_ex2_bench(tmp_path, monkeypatch, 
     assert res.returncode == 0, res.stderr
     assert json.loads((tmp_path / "run2" / "results.json").read_text())["summary"] == results["summary"]
 
-    # its submission replays on a third machine's copy, found through score's own --scene-root
+    # its submission replays from the moved copy, found through score's own --scene-root
     from ex2_gym.evaluation.cli import main as bench_main
 
     sub = tmp_path / "run.ex2sub"
     assert bench_main(["submit", str(tmp_path / "run"), "-o", str(sub), "--split", str(out)]) == 0
     monkeypatch.delenv("EX2_SCENE_ROOT", raising=False)
-    third = tmp_path / "third"
-    shutil.copytree(data, third)
     capsys.readouterr()
     with pytest.raises(SystemExit) as exited:
         bench_main(["score", str(sub), "--split", str(out), "--out", str(tmp_path / "replay")])
     assert exited.value.code == 2 and "pass --scene-root DIR" in capsys.readouterr().err
-    assert bench_main(["score", str(sub), "--split", str(out), "--scene-root", str(third),
+    assert bench_main(["score", str(sub), "--split", str(out), "--scene-root", str(moved),
                        "--out", str(tmp_path / "replay")]) == 0
     replayed = json.loads((tmp_path / "replay" / "results.json").read_text())
     assert replayed["summary"] == results["summary"]
