@@ -158,8 +158,9 @@ def main(argv: list[str] | None = None) -> int:
     p_eps.add_argument("--steps", type=int, default=1000, help="episode length")
     p_eps.add_argument("--name", default=None, help="set name (default: the file stem)")
     p_eps.add_argument("--scene-root", default=None,
-                       help="folder the set names its scenes relative to (default: the deepest folder holding them "
-                            "all); ex2-bench takes the same folder, on any machine, as --scene-root or EX2_SCENE_ROOT")
+                       help="folder the set names its scenes relative to (default: the one the scenes were given "
+                            "in: a folder argument, or a scene's own folder; the deepest holding them all); ex2-bench "
+                            "takes the same folder, on any machine, as --scene-root or EX2_SCENE_ROOT")
     args = parser.parse_args(argv)
 
     def fail(msg: str) -> int:
@@ -188,6 +189,24 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def drawn_from(scenes: dict[str, tuple[str, ...]]) -> str | None:
+    """The folder a set drawn from the arguments ``scenes`` (each with the scene names it
+    expands to) names its scenes relative to: the deepest folder holding every argument, where
+    a folder of scenes holds itself and a scene (a file, or a folder that is one scene) is held
+    by its parent. So ``ex2-scene episodes data/`` gives ``data``, however many scenes are below
+    it; ``None`` when an argument is not on disk (a procedural house)."""
+    from ex2_gym.evaluation.episodes import split_index
+
+    folders = []
+    for arg, names in scenes.items():
+        path = split_index(arg)[0]
+        if not os.path.exists(path):
+            return None
+        expanded = os.path.isdir(path) and names != (arg,)
+        folders.append(os.path.abspath(path) if expanded else os.path.dirname(os.path.abspath(path)))
+    return os.path.commonpath(folders)
+
+
 def _episodes(args: argparse.Namespace, fail: Any) -> int:
     from ex2_gym.evaluation.episodes import draw_scene_episodes
     from ex2_gym.interrupts import MAX_EPISODE_STEPS, MAX_EPISODES_PER_SCENE
@@ -210,18 +229,16 @@ def _episodes(args: argparse.Namespace, fail: Any) -> int:
     if not SET_NAME.fullmatch(set_name):
         return fail(f"--name {set_name!r:.60}: a set's name names output folders, so it must be at most 100 letters, "
                     "digits, '.', '_' and '-' (e.g. --name my-scans)")
-    names = [n for s in args.scenes for n in resolve_scene_names(s, args.format)]
+    by_arg = {s: resolve_scene_names(s, args.format) for s in args.scenes}
+    names = [n for ns in by_arg.values() for n in ns]
+    root = args.scene_root if args.scene_root is not None else drawn_from(by_arg)
     doc = draw_scene_episodes(set_name, names, args.per_scene, args.seed, args.steps,
-                              format=args.format, scene_options=_options(args), scene_root=args.scene_root)
+                              format=args.format, scene_options=_options(args), scene_root=root)
     from ex2_gym.paths import write_atomic
 
     write_atomic(args.out, json.dumps(doc, indent=1) + "\n")
     where = ""
     if doc.get("scene_paths") == "relative":
-        from ex2_gym.evaluation.episodes import split_index
-
-        root = args.scene_root or os.path.commonpath([os.path.dirname(os.path.abspath(split_index(n)[0]))
-                                                      for n in names])
         where = f"; its scenes are named relative to {root}: run it with ex2-bench --scene-root {root}"
     print(f"wrote {args.out}: {len(doc['episodes'])} episodes in {len(names)} scenes, "
           f"checksum {doc['checksum'][:12]}{where}")

@@ -432,6 +432,28 @@ def test_episode_sets_on_dataset_scenes_run_in_ex2_bench(tmp_path, monkeypatch, 
 
 
 # -- errors -------------------------------------------------------------------------------
+def test_a_set_names_its_scenes_relative_to_the_folder_they_were_given_in(tmp_path, capsys):
+    """``ex2-scene episodes``'s default scene root is the folder the scenes were given in: a
+    folder argument itself (however many scenes are below it), or a scene's own folder (a
+    file, or a folder that is one scan); the printed ``--scene-root`` is that folder."""
+    from ex2_gym.evaluation.episodes import load_episode_set
+    from ex2_gym.scene_cli import main
+
+    data = tmp_path / "data"
+    sf.write_scannet(data / "a", scan="scene0001_00")
+    scan = data / "a" / "scans" / "scene0001_00"
+    for i, (given, scene, root) in enumerate([
+            (data, "a/scans/scene0001_00/scene0001_00_vh_clean_2.ply", data),
+            (scan / "scene0001_00_vh_clean_2.ply", "scene0001_00_vh_clean_2.ply", scan),
+            (scan, "scene0001_00", scan.parent)]):
+        out = tmp_path / f"set{i}.json"
+        capsys.readouterr()
+        assert main(["episodes", str(given), "-o", str(out), "--per-scene", "1", "--steps", "10"]) == 0
+        assert capsys.readouterr().out.endswith(f"run it with ex2-bench --scene-root {root}\n")
+        _, episodes = load_episode_set(str(out))
+        assert [e.scene for e in episodes] == [scene]
+
+
 def test_missing_companion_files_are_named(tmp_path):
     main = sf.write_matterport_raw(tmp_path)
     main.with_suffix(".house").unlink()
