@@ -189,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def drawn_from(scenes: dict[str, tuple[str, ...]]) -> str | None:
+def drawn_from(scenes: list[tuple[str, tuple[str, ...]]]) -> str | None:
     """The folder a set drawn from the arguments ``scenes`` (each with the scene names it
     expands to) names its scenes relative to: the deepest folder holding every argument, where
     a folder of scenes holds itself and a scene (a file, or a folder that is one scene) is held
@@ -198,7 +198,7 @@ def drawn_from(scenes: dict[str, tuple[str, ...]]) -> str | None:
     from ex2_gym.evaluation.episodes import split_index
 
     folders = []
-    for arg, names in scenes.items():
+    for arg, names in scenes:
         path = split_index(arg)[0]
         if not os.path.exists(path):
             return None
@@ -229,8 +229,8 @@ def _episodes(args: argparse.Namespace, fail: Any) -> int:
     if not SET_NAME.fullmatch(set_name):
         return fail(f"--name {set_name!r:.60}: a set's name names output folders, so it must be at most 100 letters, "
                     "digits, '.', '_' and '-' (e.g. --name my-scans)")
-    by_arg = {s: resolve_scene_names(s, args.format) for s in args.scenes}
-    names = [n for ns in by_arg.values() for n in ns]
+    by_arg = [(s, resolve_scene_names(s, args.format)) for s in args.scenes]
+    names = [n for _, ns in by_arg for n in ns]
     root = args.scene_root if args.scene_root is not None else drawn_from(by_arg)
     doc = draw_scene_episodes(set_name, names, args.per_scene, args.seed, args.steps,
                               format=args.format, scene_options=_options(args), scene_root=root)
