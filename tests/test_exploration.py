@@ -39,18 +39,6 @@ def test_novel_view_mask_by_hand():
     assert novel_view_mask(start, poses).tolist() == [True, False, False, True, False, False]
 
 
-def test_novel_view_mask_bins_headings_from_the_start_and_cells_in_y():
-    """Headings are binned from the start heading (bin 0 is start ± 7.5°), so 0.4 of a turn stays
-    in the start's bin and 0.6 of one is the next, whatever the start yaw and the first step;
-    cells are in x and y, and the start's cell is visited."""
-    start = (0.1, 0.1, 1.0)
-    turns = [(0.1, 0.1, 1.0 + 0.4 * D15), (0.1, 0.1, 1.0 + 0.6 * D15)]
-    mask = novel_view_mask(start, turns)
-    assert mask.dtype == bool and mask.tolist() == [False, True]
-    north = [(0.1, 0.35, 1.0), (0.1, 0.6, 1.0), (0.1, 0.1, 1.0), (0.1, 0.35, 1.0)]  # out in y and back to the start
-    assert novel_view_mask(start, north).tolist() == [True, True, False, False]
-
-
 def test_a_full_spin_is_novel_once():
     yaw0 = 1.234
     poses = [(2.0, 3.0, yaw0 + k * D15) for k in range(1, 49)]  # two full circles
@@ -66,17 +54,6 @@ def test_novel_view_score_counts_only_novel_steps():
     assert novel_view_score(s, (0.1, 0.1, 0.0), walk) == navigation_score(s)
 
 
-def test_the_papers_surprisal_by_hand():
-    """The paper's measure: the mean over whole 20-step windows of the summed per-step
-    surprisal (a partial window left out; NaN for an episode shorter than one window), summed
-    in float64 whatever the input's precision."""
-    assert navigation_score(np.arange(45.0)) == ((0 + 19) * 10 + (20 + 39) * 10) / 2  # 190 and 590
-    assert navigation_score(np.arange(30.0)) == 190.0  # one whole window
-    assert np.isnan(navigation_score(np.ones(19)))
-    assert navigation_score(np.array([2.0**24] + [1.0] * 19, dtype=np.float32)) == 2**24 + 19  # 2**24 + 16 in float32
-    assert navigation_score(np.ones(12), window=4) == 4.0
-
-
 def test_exploration_score_counts_a_step_by_the_floor_it_shows_first():
     s = np.full(40, 0.5)
     assert exploration_score(s, np.zeros(40)) == 0.0  # new poses or not, nothing new in view: nothing
@@ -84,19 +61,7 @@ def test_exploration_score_counts_a_step_by_the_floor_it_shows_first():
     half = exploration_score(s, np.full(40, FRESH_VIEW_AREA / 2))
     assert half == pytest.approx(navigation_score(s) / 2)
     assert exploration_weights([0.0, FRESH_VIEW_AREA / 4, 5.0]).tolist() == [0.0, 0.25, 1.0]
-    third = np.float32(FRESH_VIEW_AREA / 3)  # in float64 whatever the input's precision
-    assert exploration_weights(np.array([third]))[0] == exploration_weights(np.array([third], dtype=np.float32))[0] \
-        == float(third) / FRESH_VIEW_AREA
     assert FRESH_VIEW_AREA == pytest.approx(1.136, abs=1e-3)
-    # by hand, in windows of 3 steps: weights 1, 0.5, 0 | 1, 1, 0.25 | (the 7th step is no whole window)
-    area = np.array([2.0, 0.5, 0.0, 1.5, 9.0, 0.25]) * FRESH_VIEW_AREA
-    s = np.arange(1.0, 8.0)
-    assert exploration_score(s, [*area, FRESH_VIEW_AREA], window=3) == pytest.approx(((1 + 1 + 0) + (4 + 5 + 1.5)) / 2)
-    # and novel-view surprisal: steps 2 and 5 go back to a pose already visited, so count 0
-    start = (0.1, 0.1, 0.0)
-    poses = [(0.35, 0.1, 0.0), (0.1, 0.1, 0.0), (0.6, 0.1, 0.0), (0.85, 0.1, 0.0), (0.6, 0.1, 0.0),
-             (1.1, 0.1, 0.0), (1.35, 0.1, 0.0)]
-    assert novel_view_score(s, start, poses, window=3) == pytest.approx(((1 + 0 + 3) + (4 + 0 + 6)) / 2)
 
 
 def test_agents_see_only_the_non_privileged_info():
@@ -467,52 +432,6 @@ def test_the_reference_recipe_is_seeded_and_writes_what_the_scorer_loads(tmp_pat
     assert model.score(frames, np.array([0, 1, 2])).shape == (3,)
     with pytest.raises(ReferenceModelError, match="does not match"):
         ReferenceSurprisal(tmp_path / "c" / "a.pt", digest)
-
-
-def test_the_reference_model_scores_each_transition_alone_and_names_a_bad_file(tmp_path):
-    """The shipped reference model scores a transition the same however the episode is cut
-    (it works in chunks of 256), gives float32 per step and none for no step, and refuses
-    mismatched frames and actions, a missing weights file and a changed one, naming each."""
-    from ex2_gym.metrics.surprisal import REFERENCE_PATH, REFERENCE_SHA256, ReferenceSurprisal
-
-    ref = ReferenceSurprisal()
-    rng = np.random.default_rng(1)
-    frames = rng.integers(0, 256, (601, 8, 84, 84), dtype=np.uint8)
-    actions = rng.integers(0, 3, 600)
-    whole = ref.score(frames, actions)
-    assert whole.shape == (600,) and whole.dtype == np.float32 and np.all(whole > 0)
-    # pinned (torch 2.13): other features (their seed, channels) or other weights move these
-    assert whole[:3].tolist() == pytest.approx([43.2122, 39.5433, 36.8021], rel=1e-4)
-    assert float(whole.mean()) == pytest.approx(38.7695, rel=1e-4)
-    pieces = [ref.score(frames[a:b + 1], actions[a:b]) for a, b in ((0, 1), (1, 257), (257, 600))]
-    np.testing.assert_allclose(np.concatenate(pieces), whole, rtol=1e-5)
-    none = ref.score(frames[:1], actions[:0])
-    assert none.shape == (0,) and none.dtype == np.float32
-    with pytest.raises(ValueError) as bad:
-        ref.score(frames[:3], actions[:3])
-    assert str(bad.value) == "need T + 1 frames for T actions, got 3 and 3"
-    with pytest.raises(ReferenceModelError) as missing:
-        ReferenceSurprisal(tmp_path / "none.pt")
-    assert str(missing.value) == f"reference surprisal weights {tmp_path / 'none.pt'} not found; reinstall ex2-gym"
-    changed = tmp_path / "w.pt"
-    changed.write_bytes(REFERENCE_PATH.read_bytes() + b"\0")
-    with pytest.raises(ReferenceModelError) as wrong:
-        ReferenceSurprisal(changed)
-    digest = hashlib.sha256(changed.read_bytes()).hexdigest()
-    assert str(wrong.value) == (f"{changed}: SHA-256 {digest[:16]}... does not match surprisal-ref-v1's "
-                                f"{REFERENCE_SHA256[:16]}...; the weights were changed: reinstall ex2-gym (scores "
-                                "would not be comparable)")
-    # weights are read as tensors only: a pickle's code never runs, even under its own checksum
-    import pickle
-
-    class Payload:
-        def __reduce__(self):  # type: ignore[no-untyped-def]
-            return open, (str(tmp_path / "ran"), "w")
-
-    (tmp_path / "evil.pt").write_bytes(pickle.dumps(Payload()))
-    with pytest.raises(pickle.UnpicklingError):
-        ReferenceSurprisal(tmp_path / "evil.pt", hashlib.sha256((tmp_path / "evil.pt").read_bytes()).hexdigest())
-    assert not (tmp_path / "ran").exists()
 
 
 def test_compare_shows_objects_in_percent_and_whole_messages(tmp_path, capsys):

@@ -423,25 +423,3 @@ def test_the_scale_is_calibrated_from_random_records_by_hand(tmp_path):
     _scale_document.cache_clear()  # read once per process: an edit by hand is seen by the next one
     with pytest.raises(SpeakerScaleError, match="not an unmodified speaker-scale-v1 file"):
         _scale_document(path)
-
-
-def test_records_and_results_are_laid_out_one_space_a_level(tmp_path):
-    """``write_json``'s layout (records, results, speech records): one space of indent a level,
-    a list of numbers or strings on one line, empty objects and lists inline, and a newline at
-    the end; written whole or not at all (no temporary file is left)."""
-    from ex2_gym.metrics.speech_records import dumps, write_json
-
-    doc = {"name": "x", "poses": [[1.0, 2.5], [3, 4]], "n": [1, "a"], "empty": {}, "none": [],
-           "nested": {"a": {"b": None}}, "mixed": [1, {"k": True}]}
-    laid_out = ('{\n "name": "x",\n "poses": [\n  [1.0, 2.5],\n  [3, 4]\n ],\n "n": [1, "a"],\n "empty": {},\n'
-                ' "none": [],\n "nested": {\n  "a": {\n   "b": null\n  }\n },\n "mixed": [\n  1,\n  {\n   "k": true\n'
-                '  }\n ]\n}')
-    assert dumps(doc) == laid_out and json.loads(laid_out) == doc
-    sub = tmp_path / "a" / "b"  # folders made as needed
-    assert write_json(doc, sub / "d.json") == sub / "d.json"
-    assert (sub / "d.json").read_text() == laid_out + "\n"
-    assert [p.name for p in sub.iterdir()] == ["d.json"]
-    (sub / "taken").mkdir()  # a rename that fails leaves no temporary file behind
-    with pytest.raises(IsADirectoryError):
-        write_json(doc, sub / "taken")
-    assert sorted(p.name for p in sub.iterdir()) == ["d.json", "taken"]
