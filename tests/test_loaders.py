@@ -442,13 +442,13 @@ def test_a_set_names_its_scenes_relative_to_the_folder_they_were_given_in(tmp_pa
     data = tmp_path / "data"
     sf.write_scannet(data / "a", scan="scene0001_00")
     scan = data / "a" / "scans" / "scene0001_00"
-    for i, (given, scene, root) in enumerate([
+    for i, (argument, scene, root) in enumerate([
             (data, "a/scans/scene0001_00/scene0001_00_vh_clean_2.ply", data),
             (scan / "scene0001_00_vh_clean_2.ply", "scene0001_00_vh_clean_2.ply", scan),
             (scan, "scene0001_00", scan.parent)]):
         out = tmp_path / f"set{i}.json"
         capsys.readouterr()
-        assert main(["episodes", str(given), "-o", str(out), "--per-scene", "1", "--steps", "10"]) == 0
+        assert main(["episodes", str(argument), "-o", str(out), "--per-scene", "1", "--steps", "10"]) == 0
         assert capsys.readouterr().out.endswith(f"run it with ex2-bench --scene-root {root}\n")
         _, episodes = load_episode_set(str(out))
         assert [e.scene for e in episodes] == [scene]
