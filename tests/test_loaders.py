@@ -431,7 +431,6 @@ def test_episode_sets_on_dataset_scenes_run_in_ex2_bench(tmp_path, monkeypatch, 
     assert replayed["summary"] == results["summary"]
 
 
-# -- errors -------------------------------------------------------------------------------
 def test_a_set_names_its_scenes_relative_to_the_folder_they_were_given_in(tmp_path, capsys):
     """``ex2-scene episodes``'s default scene root is the folder the scenes were given in: a
     folder argument itself (however many scenes are below it), or a scene's own folder (a
@@ -454,6 +453,7 @@ def test_a_set_names_its_scenes_relative_to_the_folder_they_were_given_in(tmp_pa
         assert [e.scene for e in episodes] == [scene]
 
 
+# -- errors -------------------------------------------------------------------------------
 def test_missing_companion_files_are_named(tmp_path):
     main = sf.write_matterport_raw(tmp_path)
     main.with_suffix(".house").unlink()
